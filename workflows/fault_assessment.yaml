@@ -59,4 +59,4 @@ solver:
   rtol: 1.0e-6
   atol: 1.0e-6
 
-chunk_size: 128            # replications per compiled batch
+chunk_size: 32             # replications per compiled batch

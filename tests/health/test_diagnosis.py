@@ -211,6 +211,24 @@ def test_the_same_seed_gives_the_same_draws_and_noise(posteriors):
     assert not np.array_equal(first.values["B"], other.values["B"])
 
 
+def test_simulate_returns_each_run_in_its_place_whatever_the_grouping(posteriors):
+    """simulate() regroups runs into homogeneous chunks (healthy / faulted / tolerance) and
+    pads each group: every run must still come back in its own row, equal to its solo run."""
+    campaign = dg.campaign_from_mapping({**TINY, "chunk_size": 2})
+    model = dg.read_posteriors([posteriors["battery"], posteriors["motor"]])
+    runs = [faults.make_fault("switch_open", 0.3, 2.5), faults.healthy(),
+            faults.make_fault("battery_resistance", 0.5, 2.5), faults.healthy(), faults.healthy()]  # fmt: skip
+    reps = dg.sample_replications(model, campaign, jax.random.PRNGKey(3), runs)
+    rtol = np.array([1e-6, 1e-6, 1e-6, 1e-8, 1e-6])  # three groups of three sizes
+    together = dg.simulate(campaign, reps, rtol)
+    for i in range(len(runs)):
+        one = jax.tree.map(lambda leaf, i=i: np.asarray(leaf)[i : i + 1], reps)
+        alone = dg.simulate(campaign, one, rtol[i : i + 1])
+        for c in dg.CHANNELS:
+            np.testing.assert_allclose(together[c][i], alone[c][0], rtol=1e-12, atol=1e-12)
+    assert not np.allclose(together[dg.CHANNELS[0]][0], together[dg.CHANNELS[0]][1])
+
+
 def test_cli_exits_2_on_bad_input_and_refuses_to_overwrite(posteriors, tmp_path, assessment):
     runner = CliRunner()
     bad = tmp_path / "bad.yaml"

@@ -147,7 +147,7 @@ DEFAULTS: dict[str, Any] = {
     "budget_replications": 48,
     "faults": list(DEFAULT_FAULTS),
     "solver": {"name": "kvaerno5", "rtol": 1e-6, "atol": 1e-6},
-    "chunk_size": 128,
+    "chunk_size": 32,
 }
 FAULT_KEYS = ("type", "magnitudes", "element")
 
@@ -628,18 +628,28 @@ def _run_fn(campaign: Campaign) -> Callable:
 def simulate(campaign: Campaign, reps: Replications, rtol=None) -> dict:
     """Noise-free channels of every replication: name -> ``(n, n_samples)`` (NumPy).
 
-    ``rtol``: per-replication relative tolerances (default the campaign's). Batches are padded
-    to whole chunks, so that every call runs the one compilation of ``chunk_size`` rows.
+    ``rtol``: per-replication relative tolerances (default the campaign's). The lanes of one
+    vmapped solve advance together, so a chunk runs as long as its slowest lane, and lanes
+    whose solves differ in shape slow each other down: a chunk mixing healthy runs (whose
+    faulted segment is empty) with faulted ones ran about 5x slower than either alone, and one
+    tight-tolerance run sets the pace of its whole chunk. Runs are therefore grouped by
+    (faulted, tolerance), each group padded to whole chunks with copies of its own rows, so
+    that every call runs the one compilation of ``chunk_size`` rows on homogeneous lanes.
     """
     n = reps.jitter_amplitude.shape[0]
     tol = np.broadcast_to(np.asarray(campaign.rtol if rtol is None else rtol, dtype=float), (n,))
-    padded = -(-n // campaign.chunk_size) * campaign.chunk_size
-    index = np.minimum(np.arange(padded), n - 1)
+    faulted = np.isfinite(np.asarray(reps.fault.onset))
+    chunk = campaign.chunk_size
+    kinds = dict.fromkeys(zip(faulted, tol, strict=True))
+    groups = [np.flatnonzero((faulted == f) & (tol == t)) for f, t in kinds]
+    index = np.concatenate([g[np.minimum(np.arange(-(-len(g) // chunk) * chunk), len(g) - 1)]
+                            for g in groups])  # fmt: skip
     # NumPy leaves: never weakly typed, so every call meets the same compiled signature.
     rows = jax.tree.map(lambda leaf: np.asarray(leaf)[index], (reps, tol))
     fn = _run_fn(_simulation_settings(campaign))
-    out = propagation.propagate(fn, rows, chunk_size=campaign.chunk_size)
-    return {name: value[:n] for name, value in out.items()}
+    out = propagation.propagate(fn, rows, chunk_size=chunk)
+    first = np.unique(index, return_index=True)[1]  # each run's first place in the padded order
+    return {name: value[first] for name, value in out.items()}
 
 
 def measure(clean: Mapping[str, np.ndarray], reps: Replications) -> dict[str, np.ndarray]:

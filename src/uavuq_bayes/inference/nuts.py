@@ -86,6 +86,29 @@ def _chain_method(chains: int) -> str:
     return "parallel" if jax.local_device_count() >= chains else "sequential"
 
 
+def make_kernel(
+    model: Callable,
+    *,
+    target_accept: float = 0.8,
+    dense_mass: bool = False,
+    max_tree_depth: int = 10,
+    forward_mode: bool = False,
+    regularize_mass_matrix: bool = True,
+    inverse_mass_matrix=None,
+) -> NUTS:
+    """The NUTS kernel of :func:`fit` (and of :mod:`uavuq_bayes.inference.sbc`)."""
+    return NUTS(
+        model,
+        target_accept_prob=target_accept,
+        dense_mass=dense_mass,
+        max_tree_depth=max_tree_depth,
+        forward_mode_differentiation=forward_mode,
+        regularize_mass_matrix=regularize_mass_matrix,
+        inverse_mass_matrix=inverse_mass_matrix,
+        init_strategy=init_to_median(num_samples=15),
+    )
+
+
 def fit(
     model: Callable,
     data: Mapping,
@@ -127,16 +150,10 @@ def fit(
     inverse_mass = None
     if start is not None:
         inverse_mass = start[0] if dense_mass else np.diag(start[0])
-    kernel = NUTS(
-        model,
-        target_accept_prob=target_accept,
-        dense_mass=dense_mass,
-        max_tree_depth=max_tree_depth,
-        forward_mode_differentiation=forward_mode,
-        regularize_mass_matrix=regularize_mass_matrix,
-        inverse_mass_matrix=inverse_mass,
-        init_strategy=init_to_median(num_samples=15),
-    )
+    kernel = make_kernel(model, target_accept=target_accept, dense_mass=dense_mass,
+                         max_tree_depth=max_tree_depth, forward_mode=forward_mode,
+                         regularize_mass_matrix=regularize_mass_matrix,
+                         inverse_mass_matrix=inverse_mass)  # fmt: skip
     mcmc = MCMC(
         kernel,
         num_warmup=warmup,

@@ -1,0 +1,160 @@
+"""Simulation-based calibration (Talts et al., 2018) of a numpyro model and its NUTS fit.
+
+Each replication draws parameters from the prior and data from the model given them — the
+prior predictive of the very model function that NUTS then fits — fits those data by NUTS and
+records the rank of each true parameter among ``n_ranks`` posterior draws spread evenly over
+the chain. When the model's density, its transforms and the sampler are right, each rank is
+uniform on ``0..n_ranks``; a density that is wrong, a posterior too narrow or too wide, or a
+chain that has not mixed shows as a histogram that is not flat (U-shaped: overconfident;
+peaked: underconfident; sloped: biased). Uniformity is tested per parameter by a chi-square
+test on equal bins and a Kolmogorov-Smirnov test on the jittered ranks ``(r + U) / (L + 1)``.
+
+The draws are thinned to ``n_ranks`` because autocorrelated draws give ranks that are not
+uniform even for an exact sampler; :attr:`SBCResult.ess` keeps each fit's bulk ESS so that a
+report can show that the thinned draws are about independent.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable, Mapping, Sequence
+
+import arviz as az
+import jax
+import numpy as np
+import pandas as pd
+import scipy.stats
+from numpyro.infer import Predictive, init_to_median
+from numpyro.infer.hmc import hmc
+from numpyro.infer.util import initialize_model
+
+from uavuq_bayes.errors import InputError
+
+
+@dataclasses.dataclass(frozen=True)
+class SBCResult:
+    ranks: pd.DataFrame  # replication x parameter, integers in 0..n_ranks
+    n_ranks: int
+    truth: pd.DataFrame  # the prior draws the data were made from
+    ess: pd.DataFrame  # bulk ESS of each fit and parameter (over all draws)
+    divergences: np.ndarray  # per replication
+    wall_s: float
+
+    def uniformity(self, bins: int = 10) -> pd.DataFrame:
+        return uniformity(self.ranks, self.n_ranks, bins)
+
+
+def ranks(draws: np.ndarray, truth: float) -> int:
+    """How many of ``draws`` lie below ``truth`` (ties: half of them, rounded down)."""
+    draws = np.asarray(draws)
+    return int(np.sum(draws < truth) + np.sum(draws == truth) // 2)
+
+
+def uniformity(ranks_: pd.DataFrame, n_ranks: int, bins: int = 10, seed: int = 0) -> pd.DataFrame:
+    """Per parameter: chi-square of the rank histogram on ``bins`` equal bins and KS of the
+    jittered ranks against U(0, 1), with their p-values."""
+    if (n_ranks + 1) % bins:
+        raise InputError(f"{n_ranks + 1} rank values do not split into {bins} equal bins")
+    rng = np.random.default_rng(seed)
+    rows = []
+    for name in ranks_.columns:
+        r = ranks_[name].to_numpy()
+        counts = np.bincount(r * bins // (n_ranks + 1), minlength=bins)
+        chi2 = scipy.stats.chisquare(counts)
+        ks = scipy.stats.kstest((r + rng.uniform(size=r.size)) / (n_ranks + 1), "uniform")
+        rows.append({"parameter": name, "replications": r.size, "chi2": float(chi2.statistic),
+                     "chi2_df": bins - 1, "chi2_p": float(chi2.pvalue), "ks": float(ks.statistic),
+                     "ks_p": float(ks.pvalue), "histogram": " ".join(map(str, counts))})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def run(
+    model: Callable,
+    data: Mapping,
+    observed: str,
+    parameters: Sequence[str],
+    *,
+    replications: int = 100,
+    warmup: int = 500,
+    draws: int = 1000,
+    n_ranks: int = 99,
+    seed: int = 0,
+    nuts_options: Mapping | None = None,
+    fit_model: Callable | None = None,
+    batch: int = 10,
+    log: Callable[[str], None] = lambda message: None,
+) -> SBCResult:
+    """SBC of ``model(**data, **{observed: y})``: ``replications`` prior draws, one NUTS chain
+    each (``warmup`` + ``draws``), ranks of ``parameters`` among ``n_ranks`` draws of it.
+
+    ``nuts_options``: the problem's NUTS settings (``target_accept``, ``dense_mass``,
+    ``forward_mode``, ``regularize_mass_matrix``, ``max_tree_depth``; ``laplace_start`` is not
+    supported here). ``fit_model``: fit another model than the one that made the data (default
+    ``model``) — a negative control: a fit model that differs from the generating one must fail
+    the tests. ``batch`` fits run as one vectorised computation (numpyro's NUTS kernel under
+    ``vmap``: every fit keeps its own step size, mass matrix and trees), which for small models
+    costs little more than one fit; the chains start, as :func:`~uavuq_bayes.inference.nuts.fit`'s
+    do, from the median of 15 prior draws.
+    """
+    options = dict(nuts_options or {})
+    if options.pop("laplace_start", False):
+        raise InputError("sbc: laplace_start is not supported; fits start from prior medians")
+    unknown = set(options) - {"target_accept", "dense_mass", "forward_mode",
+                              "regularize_mass_matrix", "max_tree_depth"}  # fmt: skip
+    if unknown:
+        raise InputError(f"sbc: unknown NUTS option(s) {', '.join(sorted(unknown))}")
+    if n_ranks > draws:
+        raise InputError(f"sbc: n_ranks ({n_ranks}) exceeds the draws per fit ({draws})")
+    t_start = time.perf_counter()
+    k_prior, k_init, k_fit = jax.random.split(jax.random.PRNGKey(seed), 3)
+    prior = Predictive(model, num_samples=replications)(k_prior, **data)
+    fit_model = fit_model or model
+    forward = bool(options.get("forward_mode", False))
+    info = initialize_model(k_init, fit_model, model_kwargs={**data, observed: prior[observed][0]},
+                            init_strategy=init_to_median(num_samples=15), dynamic_args=True,
+                            forward_mode_differentiation=forward)  # fmt: skip
+    init_kernel, sample_kernel = hmc(potential_fn_gen=info.potential_fn, algo="NUTS")
+    keep = np.linspace(0, draws - 1, n_ranks).round().astype(int)
+
+    def one(key, y):
+        kw = {**data, observed: y}
+        state = init_kernel(
+            info.param_info.z, warmup, dense_mass=bool(options.get("dense_mass", False)),
+            target_accept_prob=float(options.get("target_accept", 0.8)),
+            max_tree_depth=int(options.get("max_tree_depth", 10)),
+            forward_mode_differentiation=forward,
+            regularize_mass_matrix=bool(options.get("regularize_mass_matrix", True)),
+            model_kwargs=kw, rng_key=key,
+        )  # fmt: skip
+
+        def step(s, _):
+            s = sample_kernel(s, model_kwargs=kw)
+            return s, (s.z, s.diverging)
+
+        state, _ = jax.lax.scan(lambda s, _: (sample_kernel(s, model_kwargs=kw), None), state,
+                                None, length=warmup)  # fmt: skip
+        _, (z, diverging) = jax.lax.scan(step, state, None, length=draws)
+        values = jax.vmap(info.postprocess_fn(**kw))(z)
+        return {p: values[p] for p in parameters}, diverging.sum()
+
+    fits = jax.jit(jax.vmap(one))
+    rank_rows, ess_rows, divergent = [], [], []
+    for start in range(0, replications, batch):
+        index = np.minimum(np.arange(start, start + batch), replications - 1)
+        keys = jax.vmap(lambda i: jax.random.fold_in(k_fit, i))(index)
+        values, n_div = fits(keys, prior[observed][index])
+        for j, r in enumerate(range(start, min(start + batch, replications))):
+            chain = {p: np.asarray(values[p][j]) for p in parameters}
+            rank_rows.append({p: ranks(chain[p][keep], float(prior[p][r])) for p in parameters})
+            ess_rows.append({p: float(az.ess(chain[p][None])) for p in parameters})
+            divergent.append(int(n_div[j]))
+        log(f"sbc: {len(rank_rows)}/{replications} fits, {time.perf_counter() - t_start:.0f} s")
+    return SBCResult(
+        ranks=pd.DataFrame(rank_rows),
+        n_ranks=n_ranks,
+        truth=pd.DataFrame({p: np.asarray(prior[p]) for p in parameters}),
+        ess=pd.DataFrame(ess_rows),
+        divergences=np.asarray(divergent),
+        wall_s=time.perf_counter() - t_start,
+    )

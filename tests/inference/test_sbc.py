@@ -1,0 +1,64 @@
+"""Simulation-based calibration: flat ranks for a right posterior, non-flat for a wrong one."""
+
+import jax.numpy as jnp
+import numpy as np
+import numpyro
+import numpyro.distributions as dist
+import pandas as pd
+import pytest
+
+import uavuq_bayes  # noqa: F401  (float64)
+from uavuq_bayes.errors import InputError
+from uavuq_bayes.inference import sbc
+
+N = 8  # observations per data set (a constant: model arguments are traced under jit)
+
+
+def _normal_model(y=None):
+    mu = numpyro.sample("mu", dist.Normal(0.0, 2.0))
+    sigma = numpyro.sample("sigma", dist.LogNormal(0.0, 0.5))
+    numpyro.sample("y", dist.Normal(mu, sigma).expand([N]), obs=y)
+
+
+def _overconfident(y=None):
+    """The same priors, but a likelihood that counts every observation 4 times."""
+    mu = numpyro.sample("mu", dist.Normal(0.0, 2.0))
+    sigma = numpyro.sample("sigma", dist.LogNormal(0.0, 0.5))
+    with numpyro.plate("copies", 4):
+        numpyro.sample("y", dist.Normal(mu, sigma).expand([N]).to_event(1), obs=y)
+
+
+RUN = dict(replications=80, warmup=150, draws=400, n_ranks=19, seed=1, batch=40)
+
+
+@pytest.fixture(scope="module")
+def right():
+    return sbc.run(_normal_model, {}, "y", ["mu", "sigma"], **RUN)
+
+
+def test_sbc_ranks_of_an_exact_fit_are_uniform(right):
+    tests = right.uniformity(bins=5)
+    assert right.ranks.shape == (80, 2)
+    assert right.ranks.to_numpy().min() >= 0 and right.ranks.to_numpy().max() <= 19
+    assert (tests["chi2_p"] > 0.01).all() and (tests["ks_p"] > 0.01).all(), tests
+    assert right.ess.to_numpy().min() > 19  # the thinned draws are about independent
+
+
+def test_sbc_detects_an_overconfident_posterior():
+    wrong = sbc.run(_normal_model, {}, "y", ["mu", "sigma"],
+                    fit_model=lambda y: _overconfident(jnp.broadcast_to(y, (4, N))), **RUN)  # fmt: skip
+    tests = wrong.uniformity(bins=5).set_index("parameter")
+    assert tests.loc["mu", "chi2_p"] < 1e-3, tests
+    counts = np.array(tests.loc["mu", "histogram"].split(), dtype=int)
+    assert counts[[0, -1]].sum() > 2 * counts[1:-1].mean() * 2  # U-shaped: truths in the tails
+
+
+def test_ranks_count_draws_below_the_truth():
+    assert sbc.ranks(np.array([0.1, 0.5, 0.9]), 0.6) == 2
+    assert sbc.ranks(np.array([0.1, 0.5, 0.9]), -1.0) == 0
+    assert sbc.ranks(np.array([0.1, 0.5, 0.9]), 2.0) == 3
+
+
+def test_uniformity_refuses_bins_that_do_not_divide_the_ranks():
+    with pytest.raises(InputError, match="equal bins"):
+        sbc.uniformity(pd.DataFrame({"a": [0, 1, 2]}), n_ranks=9, bins=3)
