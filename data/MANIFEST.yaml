@@ -116,6 +116,65 @@ files:
       sensor_noise: numpy.random.default_rng(3)
     current_convention: current_a[k] is applied over (time_s[k-1], time_s[k]]
     sha256: e2d641c209938e5fffdd312cc79a1d9bb0829744b9de646aa7d1988f1032e99f
+  flight_survey.csv:
+    kind: flight
+    generator: progpy.models.BatteryElectroChemEOD.simulate_to_threshold (uavuq_bayes.datagen.progpy_flight)
+    versions:
+      progpy: 1.9.0
+      numpy: 2.4.6
+      jax: 0.10.2
+    integration:
+      method: rk4
+      dt_s: 0.125
+      saved_every_s: 1.0
+      stop: EOD event (V <= V_EOD = 3.0 V)
+    load:
+      kind: power, i = P / V
+      mission: mission_survey.csv
+      phase_multipliers:
+      - 0.988128
+      - 1.122159
+      - 1.142061
+      - 1.136236
+      - 1.276042
+      - 1.030267
+      - 0.902077
+      - 0.965636
+      - 1.065901
+      - 0.866287
+      - 0.988373
+      - 0.893811
+      - 0.838223
+      - 0.769572
+      - 0.815795
+      - 0.989701
+      - 0.897224
+      - 0.916428
+      - 0.908668
+      - 0.945863
+      - 0.977906
+      - 1.061309
+      - 1.024634
+      - 1.162496
+      multipliers_from: MissionLoad.sample_multipliers(jax.random.key(11), 1)
+    true_parameters:
+      q_mobile: 7420.0
+      R_o: 0.123
+      t_diffusion: 7420000.0
+    other_parameters: progpy BatteryElectroChemEOD defaults (= BatteryParams())
+    process_noise:
+      sigma_q_sp: 0.5
+      sigma_q_bp: 1.0
+      unit: C/s^0.5
+    measurement_noise:
+      sigma_v: 0.004
+      sigma_i: 0.01
+    seed:
+      progpy_process_noise: numpy.random.seed(11)
+      sensor_noise: numpy.random.default_rng(11)
+    eod_true_s: 2223.9827
+    current_convention: current_a[k] is applied over (time_s[k-1], time_s[k]]
+    sha256: b4f7f90f59e75bd28e3c174a84c2262f93e16286b4bb4a7988ebebf945fab0e1
   motor_spinup_a_d030.csv:
     kind: motor
     motor: a

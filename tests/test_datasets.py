@@ -86,3 +86,19 @@ def test_missing_and_unreadable_files_are_input_errors(tmp_path):
     empty.write_text("")
     with pytest.raises(InputError, match="not a readable table"):
         datasets.load_battery(empty)
+
+
+def test_the_shipped_flight_regenerates_identically_and_ends_at_its_true_eod():
+    """data/flight_survey.csv: progpy's flight of the true cell through the survey mission."""
+    from uavuq_bayes import datagen
+
+    (item,) = datagen.flight_files()
+    path = DATA / item.name
+    assert item.frame.to_csv(index=False, float_format="%.6f") == path.read_text()
+    entry = datasets.manifest_entry(path)
+    assert entry["sha256"] == datagen.sha256(path)
+    assert entry["eod_true_s"] == item.entry["eod_true_s"]
+    frame = datasets.load_battery(path)
+    # The log stops at the whole second of progpy's first step past the crossing: V near 3.0 V.
+    assert 0.0 <= frame["time_s"].iloc[-1] - entry["eod_true_s"] < 1.0
+    assert abs(frame["voltage_v"].iloc[-1] - 3.0) < 0.03

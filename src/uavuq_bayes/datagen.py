@@ -13,7 +13,8 @@ the defaults and the paper's Eq. (2) process noise on ``q_s_p`` and ``q_b_p``. p
 ``s sqrt(dt)`` per square-root second, so ``s = sigma / sqrt(dt)`` gives the Eq. (2) ``sigma``.
 Sensor noise (``sigma_v``, ``sigma_i``, ``sigma_t``) is added to the saved samples.
 
-Other generators (the motor spin-up tests) register themselves in :data:`GENERATORS`.
+Other generators (the motor spin-up tests, the survey flight) register themselves in
+:data:`GENERATORS`.
 """
 
 from __future__ import annotations
@@ -102,6 +103,103 @@ def progpy_discharge(load: Callable[[float], float], seed: int) -> pd.DataFrame:
     )
 
 
+def progpy_flight(power: Callable[[float], float], seed: int) -> tuple[pd.DataFrame, float]:
+    """A progpy flight of the true cell to EOD under a power demand ``power(t)`` (W).
+
+    The recipe of :func:`progpy_discharge` (RK4 at :data:`DT_S`, Eq. (2) noise, sensor noise on
+    the 1 Hz samples), the current drawn being ``P / V`` at the state of the step. Returns the
+    1 Hz log (``time_s, current_a, voltage_v``; ``current_a[k]`` flowed over the second before
+    ``time_s[k]``) and the true EOD time (s), the threshold crossing interpolated between the
+    last two RK4 steps.
+    """
+    from progpy.models import BatteryElectroChemEOD
+
+    noise = dict.fromkeys(BatteryElectroChemEOD.states, 0.0)
+    noise["qpS"] = BATTERY_PROCESS_NOISE["sigma_q_sp"] / np.sqrt(DT_S)
+    noise["qpB"] = BATTERY_PROCESS_NOISE["sigma_q_bp"] / np.sqrt(DT_S)
+    truth = {PROGPY_NAMES[k]: v for k, v in BATTERY_TRUTH.items()}
+    model = BatteryElectroChemEOD(process_noise=noise, measurement_noise=0.0, **truth)
+
+    def load(t, x=None):
+        v = 4.1 if x is None else float(np.squeeze(model.output(x)["v"]))
+        return model.InputContainer({"i": power(t) / v})
+
+    np.random.seed(seed)  # noqa: NPY002 - progpy draws from numpy's global generator
+    result = model.simulate_to_threshold(
+        load, dt=DT_S, save_freq=DT_S, integration_method="rk4", events=["EOD"]
+    )
+    t = np.asarray(result.times)
+    v = np.array([float(np.squeeze(z["v"])) for z in result.outputs])
+    eod = t[-2] + (t[-1] - t[-2]) * (v[-2] - 3.0) / (v[-2] - v[-1])
+    whole = np.isclose(t, np.round(t)) & (t > 0)
+    i = np.array([float(np.squeeze(u["i"])) for u in result.inputs])
+    tk = np.round(t[whole])
+    current = i[np.flatnonzero(whole) - 1]
+    rng = np.random.default_rng(seed)
+    s = BATTERY_SENSOR_NOISE
+    frame = pd.DataFrame(
+        {
+            "time_s": np.concatenate([[0.0], tk]),
+            "current_a": np.concatenate([[current[0]], current])
+            + rng.normal(0, s["sigma_i"], tk.size + 1),
+            "voltage_v": np.concatenate([[v[0]], v[whole]])
+            + rng.normal(0, s["sigma_v"], tk.size + 1),
+        }
+    )
+    return frame, float(eod)
+
+
+FLIGHT_MISSION = "mission_survey.csv"
+FLIGHT_SEED = 11
+
+
+def flight_files() -> list[Generated]:
+    """One flight of the true cell through the survey mission, its load drawn from the mission's
+    load model (the plan times per-phase multipliers, fixed key): the observed flight, with a
+    known EOD, of the main job's prognostic assessment."""
+    import jax
+
+    from uavuq_bayes.load_models import read_mission
+
+    mission = read_mission(DATA_DIR / FLIGHT_MISSION)
+    multipliers = np.asarray(mission.sample_multipliers(jax.random.key(FLIGHT_SEED), 1)[0])
+    starts = np.asarray(mission.plan.times)
+    demand = np.asarray(mission.plan.values) * multipliers
+
+    def power(t):
+        return float(demand[max(np.searchsorted(starts, t, side="right") - 1, 0)])
+
+    frame, eod = progpy_flight(power, FLIGHT_SEED)
+    entry = {
+        "kind": "flight",
+        "generator": "progpy.models.BatteryElectroChemEOD.simulate_to_threshold (uavuq_bayes.datagen.progpy_flight)",
+        "versions": _versions("progpy", "numpy", "jax"),
+        "integration": {
+            "method": "rk4",
+            "dt_s": DT_S,
+            "saved_every_s": 1.0,
+            "stop": "EOD event (V <= V_EOD = 3.0 V)",
+        },  # fmt: skip
+        "load": {
+            "kind": "power, i = P / V",
+            "mission": FLIGHT_MISSION,
+            "phase_multipliers": [round(float(m), 6) for m in multipliers],
+            "multipliers_from": f"MissionLoad.sample_multipliers(jax.random.key({FLIGHT_SEED}), 1)",
+        },
+        "true_parameters": dict(BATTERY_TRUTH),
+        "other_parameters": "progpy BatteryElectroChemEOD defaults (= BatteryParams())",
+        "process_noise": {**BATTERY_PROCESS_NOISE, "unit": "C/s^0.5"},
+        "measurement_noise": {k: BATTERY_SENSOR_NOISE[k] for k in ("sigma_v", "sigma_i")},
+        "seed": {
+            "progpy_process_noise": f"numpy.random.seed({FLIGHT_SEED})",
+            "sensor_noise": f"numpy.random.default_rng({FLIGHT_SEED})",
+        },  # fmt: skip
+        "eod_true_s": round(eod, 4),
+        "current_convention": "current_a[k] is applied over (time_s[k-1], time_s[k]]",
+    }
+    return [Generated("flight_survey.csv", frame, entry)]
+
+
 def _versions(*names: str) -> dict:
     return {n: importlib.metadata.version(n) for n in names}
 
@@ -159,6 +257,7 @@ def motor_files() -> list[Generated]:
 GENERATORS: dict[str, Callable[[], list[Generated]]] = {
     "battery": battery_files,
     "motor": motor_files,
+    "flight": flight_files,
 }
 
 
