@@ -13,8 +13,8 @@ chart at 50 % and the variance split by category at t = 0 and at 50 %.
 ``coverage``: ``--replications`` times: a true cell drawn from the registry priors of q_mobile
 and R_o (Eq. (2) and sensor noise as shipped); one short synthetic discharge (4 A for 1000 s,
 about half the charge; Euler-Maruyama of the full Eq. (2) at 1 s) fitted by NUTS with the shipped
-battery model, reduced for time (2 chains x ``--draws`` after as many warm-up steps, trees at
-most ``--depth`` deep); a flight of that
+battery model and its NUTS settings (multi-start Laplace start), reduced for time (2 chains x
+``--draws`` after as many warm-up steps, trees at most ``--depth`` deep); a flight of that
 cell through the mission (its own load draw, Euler-Maruyama of Eq. (2)); forecasts from t = 0 and
 from 600, 1200 and 1800 s; does the 90 % interval hold the true EOD?
 
@@ -34,57 +34,15 @@ import numpy as np
 
 
 def progpy_flight(mission, multipliers, seed: int):
-    """A progpy flight of the shipped true cell through ``mission`` (power = plan x multipliers).
-
-    The recipe of ``uavuq_bayes.datagen.progpy_discharge`` (RK4 at 0.125 s, Eq. (2) noise on
-    qpS, qpB, sensor noise on the 1 Hz samples), with the current drawn being ``P / V``.
-    """
-    import pandas as pd
-    from progpy.models import BatteryElectroChemEOD
-
+    """A progpy flight of the shipped true cell through ``mission`` (power = plan x multipliers):
+    :func:`uavuq_bayes.datagen.progpy_flight`."""
     from uavuq_bayes import datagen as dg
 
-    noise = dict.fromkeys(BatteryElectroChemEOD.states, 0.0)
-    noise["qpS"] = dg.BATTERY_PROCESS_NOISE["sigma_q_sp"] / np.sqrt(dg.DT_S)
-    noise["qpB"] = dg.BATTERY_PROCESS_NOISE["sigma_q_bp"] / np.sqrt(dg.DT_S)
-    truth = {dg.PROGPY_NAMES[k]: v for k, v in dg.BATTERY_TRUTH.items()}
-    model = BatteryElectroChemEOD(process_noise=noise, measurement_noise=0.0, **truth)
     starts = np.asarray(mission.plan.times)
     power = np.asarray(mission.plan.values) * np.asarray(multipliers)
-
-    def demand(t):
-        return power[max(np.searchsorted(starts, t, side="right") - 1, 0)]
-
-    def load(t, x=None):
-        v = 4.1 if x is None else float(np.squeeze(model.output(x)["v"]))
-        return model.InputContainer({"i": demand(t) / v})
-
-    np.random.seed(seed)  # noqa: NPY002 - progpy draws from numpy's global generator
-    result = model.simulate_to_threshold(
-        load, dt=dg.DT_S, save_freq=dg.DT_S, integration_method="rk4", events=["EOD"]
+    return dg.progpy_flight(
+        lambda t: float(power[max(np.searchsorted(starts, t, side="right") - 1, 0)]), seed
     )
-    t = np.asarray(result.times)
-    v = np.array([float(np.squeeze(z["v"])) for z in result.outputs])
-    # The crossing, interpolated between the last two RK4 steps.
-    eod = t[-2] + (t[-1] - t[-2]) * (v[-2] - 3.0) / (v[-2] - v[-1])
-    # 1 Hz log; current_a[k] is what flowed over the second before time_s[k] (datasets'
-    # convention), i.e. P / V at the step before.
-    whole = np.isclose(t, np.round(t)) & (t > 0)
-    i = np.array([float(np.squeeze(u["i"])) for u in result.inputs])
-    tk = np.round(t[whole])
-    current = i[np.flatnonzero(whole) - 1]
-    rng = np.random.default_rng(seed)
-    s = dg.BATTERY_SENSOR_NOISE
-    frame = pd.DataFrame(
-        {
-            "time_s": np.concatenate([[0.0], tk]),
-            "current_a": np.concatenate([[current[0]], current])
-            + rng.normal(0, s["sigma_i"], tk.size + 1),
-            "voltage_v": np.concatenate([[v[0]], v[whole]])
-            + rng.normal(0, s["sigma_v"], tk.size + 1),
-        }
-    )
-    return frame, float(eod)
 
 
 def _flight_of(frame):
@@ -93,64 +51,6 @@ def _flight_of(frame):
     from uavuq_bayes.health.state_estimation import Flight
 
     return Flight(*(jnp.asarray(frame[c].to_numpy()) for c in ("time_s", "current_a", "voltage_v")))
-
-
-def forecast_profile(cell, mission, draws, flight, t_preds, key):
-    """Forecasts from each prediction time (0: from the pad); returns a list of Datasets."""
-    import jax
-
-    from uavuq_bayes.health import prognosis as pg
-
-    out = []
-    for k, t in enumerate(t_preds):
-        obs = None if t == 0 else pg.observe(cell, mission, flight, float(t), draws)
-        out.append(
-            pg.forecast_eod(cell, mission, draws, jax.random.fold_in(key, k), observation=obs)
-        )
-    return out
-
-
-def profile_metrics(mission, profile, t_preds, eod_true) -> dict:
-    """Per prediction time: median, 90 % interval, RA, CRPS, P(complete); the profile's
-    α-λ (α 0.1, λ 0.5), prognostic horizon (α 0.05), CRA and convergence."""
-    from uavuq_bayes.health import metrics
-
-    rul = np.stack([ds["remaining_s"].values for ds in profile])
-    eod = np.stack([ds["eod_s"].values for ds in profile])
-    rows = []
-    for t, r, e in zip(t_preds, rul, eod, strict=True):
-        lo, hi = metrics.central_interval(e, 0.9)
-        rows.append(
-            {
-                "t_pred_s": t,
-                "eod_median_s": float(np.median(e)),
-                "eod_q05_s": float(lo),
-                "eod_q95_s": float(hi),
-                "median_error_pct": 100 * (np.median(e) / eod_true - 1),
-                "holds_truth": bool(lo <= eod_true <= hi),
-                "relative_accuracy": float(metrics.relative_accuracy(r, eod_true - t, "median")),
-                "crps_s": float(metrics.crps(e, eod_true)),
-                "p_complete": float(metrics.probability_of_success(e, mission.end_time)),
-            }
-        )
-    t = np.asarray(t_preds, dtype=float)
-    met, mass, t_used = metrics.alpha_lambda(t, rul, eod_true, alpha=0.1, lam=0.5, beta=0.5)
-    return {
-        "eod_true_s": eod_true,
-        "per_prediction": rows,
-        "alpha_lambda": {
-            "alpha": 0.1,
-            "lambda": 0.5,
-            "beta": 0.5,
-            "met": met,
-            "mass": mass,
-            "t_s": t_used,
-        },
-        "prognostic_horizon_s": metrics.prognostic_horizon(t, rul, eod_true, alpha=0.05),
-        "cra": metrics.cumulative_relative_accuracy([r["relative_accuracy"] for r in rows]),
-        "convergence_s": metrics.convergence(t, np.abs(np.median(rul, axis=1) - (eod_true - t))),
-        "rul": rul,
-    }
 
 
 def shipped(args):
@@ -185,10 +85,10 @@ def shipped(args):
         flight = _flight_of(frame)
         t_preds = [0.0] + [round(x * eod_true) for x in (0.25, 0.5, 0.75, 0.9)]
         start = time.perf_counter()
-        profile = forecast_profile(
+        profile = pg.forecasts_along(
             cell, mission, draws, flight, t_preds, jax.random.fold_in(k_fc, f)
         )
-        summary = profile_metrics(mission, profile, t_preds, eod_true)
+        summary = pg.assess_forecasts(mission, profile, eod_true)
         rul = summary.pop("rul")
         summary["forecast_wall_s"] = time.perf_counter() - start
         summary["multipliers"] = multipliers.round(4).tolist()
@@ -217,7 +117,7 @@ def shipped(args):
     result["all"] = {
         "forecasts": len(rows),
         "median_within_3pct": int(sum(abs(r["median_error_pct"]) <= 3 for r in rows)),
-        "interval_holds": int(sum(r["holds_truth"] for r in rows)),
+        "interval_holds": int(sum(r["interval_holds_truth"] for r in rows)),
     }
     (out / "shipped.json").write_text(json.dumps(result, indent=2, default=float))
     print(json.dumps(result["all"]), {k: v for k, v in result.items() if k.startswith("variance")})
@@ -291,7 +191,7 @@ def coverage(args):
     from uavuq_bayes.inference import nuts
     from uavuq_bayes.load_models import read_mission
     from uavuq_bayes.physics import battery as bat
-    from uavuq_bayes.probabilistic.battery import battery_model, prepare
+    from uavuq_bayes.probabilistic.battery import NUTS_OPTIONS, battery_model, prepare
     from uavuq_bayes.uncertainty import taxonomy
 
     out = Path(args.out)
@@ -321,8 +221,7 @@ def coverage(args):
         idata = nuts.fit(
             battery_model, {"data": data, "fixed": fixed}, {"voltage_v": voltage},
             chains=2, warmup=args.draws, draws=args.draws, seed=seed, prior_draws=10,
-            predictive_draws=10, dense_mass=True, forward_mode=True, max_tree_depth=args.depth,
-            progress=False,
+            predictive_draws=10, max_tree_depth=args.depth, progress=False, **NUTS_OPTIONS,
         )  # fmt: skip
         fit_s = time.perf_counter() - start
         rhat = {k: float(v) for k, v in az.rhat(idata.posterior).data_vars.items()}
@@ -335,7 +234,7 @@ def coverage(args):
         frame, eod_true = synthetic_flight(truth, mission, multipliers, k_flight, noise)
         flight = _flight_of(frame)
         usable = [t for t in t_preds if t < eod_true - 60.0]
-        profile = forecast_profile(fixed, mission, draws, flight, usable, k_fc)
+        profile = pg.forecasts_along(fixed, mission, draws, flight, usable, k_fc)
         for t, ds in zip(usable, profile, strict=True):
             e = ds["eod_s"].values
             lo, hi = metrics.central_interval(e, 0.9)

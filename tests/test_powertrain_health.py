@@ -7,6 +7,8 @@ import re
 from pathlib import Path
 
 import nbformat
+import numpy as np
+import pandas as pd
 import pytest
 import yaml
 
@@ -24,7 +26,7 @@ def reduced_workflow(folder: Path) -> Path:
     campaign = folder / "tiny_campaign.yaml"
     campaign.write_text(yaml.safe_dump(TINY_CAMPAIGN))
     for step in spec["steps"]:
-        for key in ("data", "profile"):
+        for key in ("data", "profile", "flight"):
             if key in step:
                 value = step[key]
                 step[key] = (
@@ -71,6 +73,24 @@ def test_reduced_run_writes_every_artefact_and_reports_progress(run):
     assert any(line.startswith("[1/5] battery") for line in lines)
     assert any("[5/5] report" in line for line in lines)
     assert any("NUTS: 2 chains x (40 + 40)" in line for line in lines)
+
+
+def test_the_forecast_is_scored_on_the_shipped_flight_from_every_prediction_time(run):
+    out, manifest, _ = run
+    table = pd.read_csv(out / "prognostics.csv")
+    eod_true = yaml.safe_load((DATA / "MANIFEST.yaml").read_text())["files"][
+        "flight_survey.csv"]["eod_true_s"]  # fmt: skip
+    np.testing.assert_allclose(
+        table["t_pred_s"], [0.0, *np.round(eod_true * np.array([0.25, 0.5, 0.75, 0.9]))]
+    )
+    assert (table["eod_true_s"] == eod_true).all()
+    assert (table["eod_q05_s"] <= table["eod_median_s"]).all()
+    assert (table["eod_median_s"] <= table["eod_q95_s"]).all()
+    scores = json.loads((out / "prognostics.json").read_text())
+    assert set(scores["alpha_lambda"]) == {"alpha", "lambda", "beta", "met", "mass", "t_s"}
+    assert 0.0 <= scores["alpha_lambda"]["mass"] <= 1.0
+    assert (out / "figures" / "alpha_lambda.png").stat().st_size > 10_000
+    assert "α-λ (α = 0.1" in (out / "report.html").read_text()
 
 
 def test_every_report_notebook_executed_without_an_error(run):

@@ -237,3 +237,28 @@ def test_uncertainty_list_prints_the_registry():
     assert result.exit_code == 0
     for name in ("q_mobile", "sigma_q_sp", "B", "lambda_switch", "C_q_multiplier", "solver_error"):
         assert f"\n{name} " in result.output
+
+
+MISSION = __import__("pathlib").Path(__file__).resolve().parents[1] / "data" / "mission_survey.csv"
+BAD_FORECAST = {
+    "fractions not increasing": ("t_pred_fractions: [0.5, 0.2]", r"t_pred_fractions: an increasing list"),
+    "fraction of 1": ("t_pred_fractions: [0.5, 1.0]", r"t_pred_fractions: an increasing list"),
+    "flight without a truth": ("flight: {flight}", r"flight: .*no eod_true_s given"),
+    "negative truth": ("flight: {flight}, eod_true_s: -5", r"eod_true_s: must be a positive"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", list(BAD_FORECAST))
+def test_a_bad_forecast_assessment_is_refused_before_anything_runs(tmp_path, case):
+    """The forecast step's flight assessment: its keys are checked up front, named in one line."""
+    extra, message = BAD_FORECAST[case]
+    flight = tmp_path / "flight.csv"  # a flight with no manifest beside it: no known EOD
+    flight.write_text("time_s,current_a,voltage_v\n0,1.0,4.1\n1,1.0,4.0\n")
+    step = (
+        f"step: forecast, posterior: {MISSION}, profile: {MISSION}, {extra.format(flight=flight)}"
+    )
+    wf = _write(tmp_path, f"name: x\nsteps: [{{{step}}}]\n")
+    with pytest.raises(InputError, match=message) as err:
+        workflow.run_workflow(wf, tmp_path / "run")
+    assert str(wf) in str(err.value) and "\n" not in str(err.value)
+    assert not (tmp_path / "run").exists()

@@ -1,6 +1,7 @@
 # The main job: shipped characterisation data -> NUTS calibration of the battery and the
 # motor (prior and posterior predictive checks inside each fit) -> end-of-discharge forecast
-# on the shipped survey mission -> fault-assessment campaign -> one report.html.
+# on the shipped survey mission, scored on a flight with known EOD -> fault-assessment campaign
+# -> one report.html.
 #   uavuq run workflows/powertrain_health.yaml --out runs/powertrain_health
 # (`make demo` runs exactly this.) Re-running into the same --out skips unchanged steps.
 name: powertrain_health
@@ -25,6 +26,9 @@ steps:
     from_step: battery
     profile: ../data/mission_survey.csv
     samples: 2000
+    # A flight through the mission with a known EOD (data/MANIFEST.yaml): forecasts from the
+    # pad and from 25/50/75/90 % of it, scored (alpha-lambda, horizon, CRA, convergence).
+    flight: ../data/flight_survey.csv
   - step: assess
     from_steps: [battery, motor]
   - step: report

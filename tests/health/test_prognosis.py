@@ -336,3 +336,29 @@ def test_cli_bad_input_exits_2_and_writes_nothing(files, tmp_path, extra, messag
     assert result.exit_code == 2
     assert message in result.output
     assert not out.exists() and not (tmp_path / "fc.csv").exists()
+
+
+def test_assess_forecasts_scores_each_prediction_time_against_the_truth(mission):
+    """Synthetic forecasts: exact at 0 and 600 s, 20 % late at 1200 s, with known spreads."""
+    rng = np.random.default_rng(0)
+    eod_true, n = 2000.0, 4000
+
+    def forecast(t, median, sd):
+        eod = median + sd * rng.standard_normal(n)
+        return xr.Dataset(
+            {"eod_s": ("sample", eod), "remaining_s": ("sample", eod - t)}, attrs={"t_pred_s": t}
+        )
+
+    forecasts = [forecast(0.0, 2000.0, 100.0), forecast(600.0, 2000.0, 50.0),
+                 forecast(1200.0, 2160.0, 20.0)]  # fmt: skip
+    scores = pg.assess_forecasts(mission, forecasts, eod_true)
+    rows = pd.DataFrame(scores["per_prediction"])
+    np.testing.assert_allclose(rows["median_error_pct"], [0.0, 0.0, 8.0], atol=0.3)
+    assert rows["interval_holds_truth"].tolist() == [True, True, False]
+    assert (rows["eod_q05_s"] < rows["eod_median_s"]).all()
+    # alpha-lambda at lambda = 0.5 uses the first prediction at or after 1000 s: the biased one,
+    # whose remaining time (960 s) is 20 % above the true 800 s, outside the 10 % cone.
+    assert scores["alpha_lambda"]["t_s"] == 1200.0 and not scores["alpha_lambda"]["met"]
+    assert scores["rul"].shape == (3, n)
+    # Relative accuracy of the medians: ~1 where exact, 1 - 160 / 800 = 0.8 at 1200 s.
+    np.testing.assert_allclose(rows["relative_accuracy"], [1.0, 1.0, 0.8], atol=0.02)

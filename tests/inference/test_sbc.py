@@ -44,6 +44,15 @@ def test_sbc_ranks_of_an_exact_fit_are_uniform(right):
     assert right.ess.to_numpy().min() > 19  # the thinned draws are about independent
 
 
+def test_sbc_from_laplace_starts_is_uniform_too():
+    """The fits start as nuts.fit(laplace_start=True) starts them: its own BFGS mode and
+    Hessian per data set."""
+    options = {"laplace_start": True, "laplace_starts": 3, "dense_mass": True}
+    result = sbc.run(_normal_model, {}, "y", ["mu", "sigma"], nuts_options=options, **RUN)
+    tests = result.uniformity(bins=5)
+    assert (tests["chi2_p"] > 0.01).all() and (tests["ks_p"] > 0.01).all(), tests
+
+
 def test_sbc_detects_an_overconfident_posterior():
     wrong = sbc.run(_normal_model, {}, "y", ["mu", "sigma"],
                     fit_model=lambda y: _overconfident(jnp.broadcast_to(y, (4, N))), **RUN)  # fmt: skip

@@ -630,9 +630,10 @@ def simulate(campaign: Campaign, reps: Replications, rtol=None) -> dict:
 
     ``rtol``: per-replication relative tolerances (default the campaign's). The lanes of one
     vmapped solve advance together, so a chunk runs as long as its slowest lane, and lanes
-    whose solves differ in shape slow each other down: a chunk mixing healthy runs (whose
-    faulted segment is empty) with faulted ones ran about 5x slower than either alone, and one
-    tight-tolerance run sets the pace of its whole chunk. Runs are therefore grouped by
+    whose solves differ in shape slow each other down: 16 runs mixing healthy ones (whose
+    faulted segment is empty) with faulted ones took 2.5-3.5 s against 0.5-0.7 s for 16 of
+    either alone (mixing fault kinds or onsets cost nothing), and one tight-tolerance run sets
+    the pace of its whole chunk (2.6x). Runs are therefore grouped by
     (faulted, tolerance), each group padded to whole chunks with copies of its own rows, so
     that every call runs the one compilation of ``chunk_size`` rows on homogeneous lanes.
     """

@@ -4,6 +4,13 @@ Reads the posterior written by an earlier ``fit`` step (``from_step``) or given 
 (``posterior``), forecasts the mission profile with :func:`~uavuq_bayes.health.prognosis.
 forecast_eod`, splits the forecast variance by uncertainty category, and writes
 ``forecast.nc``, ``forecast.csv``, ``forecast_variance.csv`` and ``figures/forecast_fan.png``.
+
+With ``flight`` (an observed flight log through the same mission whose true EOD is known:
+``eod_true_s``, or its ``data/MANIFEST.yaml`` entry's) it also assesses the forecaster: forecasts
+from the pad and from ``t_pred_fractions`` of the true EOD, the state filtered from the flight so
+far, scored by :func:`~uavuq_bayes.health.prognosis.assess_forecasts` into ``prognostics.csv``
+(per prediction time), ``prognostics.json`` (α-λ, prognostic horizon, CRA, convergence) and
+``figures/alpha_lambda.png``.
 """
 
 from __future__ import annotations
@@ -49,12 +56,70 @@ def _forecast_step(ctx, settings: Mapping) -> dict:
     )
     ctx.write("figures/forecast_fan.png", lambda tmp: plot_forecast_fan(ds, tmp, v_eod=cell.V_EOD))
     rows = {row["quantity"]: row for row in pd.DataFrame(prognosis.summary(ds)).to_dict("records")}
-    return {
+    result = {
         "forecast": "forecast.nc",
         "eod_median_s": rows["eod_s"]["median"],
         "eod_q05_s": rows["eod_s"]["q05"],
         "eod_q95_s": rows["eod_s"]["q95"],
         "p_complete": ds.attrs["p_complete"],
+    }
+    if settings.get("flight"):
+        result.update(
+            _assess(ctx, settings, cell, mission, draws, jax.random.fold_in(k_forecast, 1))
+        )
+    return result
+
+
+def _eod_true(settings: Mapping, where: str) -> float:
+    from uavuq_bayes import datasets
+
+    value, source = settings.get("eod_true_s"), f"{where}.eod_true_s"
+    if value is None:
+        entry = datasets.manifest_entry(settings["flight"]) or {}
+        if "eod_true_s" not in entry:
+            raise InputError(
+                f"{where}.flight: {settings['flight']}: no eod_true_s given and none in its "
+                "MANIFEST entry; the prognostic assessment needs the true end of discharge"
+            )
+        value, source = entry["eod_true_s"], f"{settings['flight']}: MANIFEST eod_true_s"
+    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+        raise InputError(f"{source}: must be a positive number of seconds, got {value!r}")
+    return float(value)
+
+
+def _assess(ctx, settings, cell, mission, draws, key) -> dict:
+    import pandas as pd
+
+    from uavuq_bayes.health import prognosis
+    from uavuq_bayes.health.state_estimation import read_flight
+    from uavuq_bayes.report.figures_prognosis import plot_alpha_lambda
+
+    flight = read_flight(settings["flight"])
+    eod_true = _eod_true(settings, f"step {ctx.step_id}")
+    end = float(flight.time_s[-1])
+    t_preds = [0.0] + [float(round(f * eod_true)) for f in settings["t_pred_fractions"]]
+    if t_preds[-1] > end:
+        raise InputError(
+            f"step {ctx.step_id}.t_pred_fractions: {t_preds[-1]:g} s lies after the end of "
+            f"{settings['flight']} ({end:g} s)"
+        )
+    ctx.log(f"prognostic assessment on {Path(settings['flight']).name}: forecasts from "
+            + ", ".join(f"{t:g}" for t in t_preds) + " s")  # fmt: skip
+    forecasts = prognosis.forecasts_along(cell, mission, draws, flight, t_preds, key)
+    scores = prognosis.assess_forecasts(mission, forecasts, eod_true)
+    rul = scores.pop("rul")
+    table = pd.DataFrame(scores.pop("per_prediction"))
+    ctx.write("prognostics.csv", lambda tmp: table.to_csv(tmp, index=False, float_format="%.6g"))
+    scores["flight"] = str(settings["flight"])
+    ctx.write_json("prognostics.json", scores)
+    alpha = scores["alpha_lambda"]["alpha"]
+    ctx.write("figures/alpha_lambda.png",
+              lambda tmp: plot_alpha_lambda(t_preds, rul, eod_true, tmp, alpha=alpha))  # fmt: skip
+    return {
+        "alpha_lambda_met": scores["alpha_lambda"]["met"],
+        "median_within_3pct": int((table["median_error_pct"].abs() <= 3).sum()),
+        "intervals_holding_truth": int(table["interval_holds_truth"].sum()),
+        "prediction_times": len(table),
     }
 
 
@@ -64,6 +129,21 @@ def _check(settings: Mapping, where: str) -> None:
     samples = settings["samples"]
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
         raise InputError(f"{where}.samples: must be a positive integer, got {samples!r}")
+    fractions = settings["t_pred_fractions"]
+    if (
+        not isinstance(fractions, list)
+        or not fractions
+        or not all(
+            isinstance(f, int | float) and not isinstance(f, bool) and 0 < f < 1 for f in fractions
+        )
+        or sorted(fractions) != fractions
+    ):
+        raise InputError(
+            f"{where}.t_pred_fractions: an increasing list of fractions of the true EOD in "
+            f"(0, 1), got {fractions!r}"
+        )
+    if settings.get("flight"):
+        _eod_true(settings, where)
 
 
 def _register() -> None:
@@ -72,9 +152,17 @@ def _register() -> None:
     register_step(
         "forecast",
         _forecast_step,
-        allowed_keys=("posterior", "from_step", "profile", "samples"),
-        input_keys=("posterior", "profile"),
-        defaults={"samples": 2000},
+        allowed_keys=(
+            "posterior",
+            "from_step",
+            "profile",
+            "samples",
+            "flight",
+            "eod_true_s",
+            "t_pred_fractions",
+        ),
+        input_keys=("posterior", "profile", "flight"),
+        defaults={"samples": 2000, "t_pred_fractions": [0.25, 0.5, 0.75, 0.9]},
         check=_check,
     )
 

@@ -11,10 +11,13 @@ Chains run in parallel when JAX has as many devices as chains — call
 otherwise.
 
 ``laplace_start`` (:func:`laplace`) begins warm-up from the posterior's Laplace approximation
-— the mode found by BFGS, the inverse of the finite-difference Hessian there as the first
-inverse mass matrix, chains started at draws from it — instead of numpyro's identity mass
-matrix and prior medians. For a posterior hundreds of times narrower than its prior, the
-identity matrix makes the first warm-up window run every tree to its largest depth.
+— the best mode of ``laplace_starts`` BFGS runs (from the prior median and from prior draws),
+the inverse of the finite-difference Hessian there as the first inverse mass matrix, chains
+started at draws from it — instead of numpyro's identity mass matrix and prior medians. For a
+posterior hundreds of times narrower than its prior, the identity matrix makes the first
+warm-up window run every tree to its largest depth; and a poor local mode near the prior
+median can hold every chain started there (simulation-based calibration, :mod:`.sbc`, found
+one in the battery fit).
 """
 
 from __future__ import annotations
@@ -43,29 +46,44 @@ def use_host_devices(n: int | None = None) -> None:
     numpyro.set_host_device_count(n or os.cpu_count() or 1)
 
 
-def laplace(model, model_kwargs: Mapping, key, chains: int):
-    """``(inverse_mass_matrix, init_params)`` from the Laplace approximation of the posterior
-    in NUTS's unconstrained space, or ``None`` when the Hessian at the optimum found is not
-    positive definite (the sampler then starts as numpyro would)."""
-    import scipy.optimize
-    from jax.flatten_util import ravel_pytree
-    from numpyro.infer.util import initialize_model
+LAPLACE_STARTS = 8  # BFGS starts: the prior median and 7 prior draws
 
-    k_init, k_start = jax.random.split(key)
-    info = initialize_model(k_init, model, model_kwargs=dict(model_kwargs),
-                            init_strategy=init_to_median(num_samples=15))  # fmt: skip
-    flat, unravel = ravel_pytree(info.param_info.z)
-    value_and_grad = jax.jit(jax.value_and_grad(lambda x: info.potential_fn(unravel(x))))
+
+def _minimise(objective, x0: np.ndarray):
+    import scipy.optimize
+
+    return scipy.optimize.minimize(objective, x0, jac=True, method="BFGS",
+                                   options={"maxiter": 5000, "gtol": 1e-6})  # fmt: skip
+
+
+def laplace_from(value_and_grad: Callable, starts: np.ndarray, key, chains: int):
+    """The Laplace approximation of a potential (negative log density) in flat coordinates.
+
+    BFGS from every row of ``starts`` ``(S, d)``; the lowest optimum wins. The inverse of the
+    central finite-difference Hessian there is the covariance. Returns ``(cov, draws, x, f)``
+    with ``draws`` ``(chains, d)`` from ``N(x, cov)``, or ``None`` when the Hessian is not
+    positive definite. ``value_and_grad(x) -> (value, grad)`` on NumPy-compatible arrays.
+    """
 
     def objective(x):
         value, grad = value_and_grad(jax.numpy.asarray(x))
-        return float(value), np.asarray(grad, dtype=float)
+        value = float(value)
+        return (value if np.isfinite(value) else np.inf), np.nan_to_num(
+            np.asarray(grad, dtype=float)
+        )
 
-    opt = scipy.optimize.minimize(objective, np.asarray(flat, dtype=float), jac=True,
-                                  method="BFGS", options={"maxiter": 5000, "gtol": 1e-6})  # fmt: skip
-    x = opt.x
+    best = None
+    for x0 in np.atleast_2d(np.asarray(starts, dtype=float)):
+        if not np.isfinite(objective(x0)[0]):
+            continue
+        opt = _minimise(objective, x0)
+        if np.isfinite(opt.fun) and (best is None or opt.fun < best.fun):
+            best = opt
+    if best is None:
+        return None
+    x = best.x
     # Central differences of the gradient, steps of 1e-3 of BFGS's scale estimates.
-    h = 1e-3 * np.sqrt(np.clip(np.diag(np.atleast_2d(opt.hess_inv)), 1e-16, 1.0))
+    h = 1e-3 * np.sqrt(np.clip(np.diag(np.atleast_2d(best.hess_inv)), 1e-16, 1.0))
     points = np.concatenate([x + np.diag(h), x - np.diag(h)])
     grads = np.stack([objective(p)[1] for p in points])  # the compiled gradient, 2 d times
     d = x.size
@@ -75,8 +93,50 @@ def laplace(model, model_kwargs: Mapping, key, chains: int):
     if not (np.all(np.isfinite(eigval)) and eigval.min() > 0.0):
         return None
     cov = (eigvec / eigval) @ eigvec.T
-    starts = x + np.asarray(jax.random.normal(k_start, (chains, d))) @ (eigvec / np.sqrt(eigval)).T
-    init = jax.vmap(unravel)(jax.numpy.asarray(starts))
+    draws = x + np.asarray(jax.random.normal(key, (chains, d))) @ (eigvec / np.sqrt(eigval)).T
+    return cov, draws, x, float(best.fun)
+
+
+def prior_draws_flat(model, model_kwargs: Mapping, key, n: int) -> np.ndarray:
+    """``(n, d)`` flat unconstrained points drawn from the prior (numpyro's ``init_to_sample``,
+    one batched call)."""
+    from jax.flatten_util import ravel_pytree
+    from numpyro.infer import init_to_sample
+    from numpyro.infer.util import initialize_model
+
+    info = initialize_model(jax.random.split(key, n), model, model_kwargs=dict(model_kwargs),
+                            init_strategy=init_to_sample)  # fmt: skip
+    return np.asarray(jax.vmap(lambda z: ravel_pytree(z)[0])(info.param_info.z), dtype=float)
+
+
+def laplace(model, model_kwargs: Mapping, key, chains: int, starts: int = LAPLACE_STARTS):
+    """``(inverse_mass_matrix, init_params)`` from the Laplace approximation of the posterior
+    in NUTS's unconstrained space, or ``None`` when the Hessian at the optimum found is not
+    positive definite (the sampler then starts as numpyro would).
+
+    The mode is the best of ``starts`` BFGS runs, from the median of 15 prior draws and from
+    ``starts - 1`` prior draws: a posterior can hold a poor local mode that a single start from
+    the prior median falls into and NUTS then never leaves — simulation-based calibration of
+    the battery fit found one (benchmarks/RESULTS.md, "SBC").
+    """
+    from jax.flatten_util import ravel_pytree
+    from numpyro.infer.util import initialize_model
+
+    k_init, k_start, k_points = jax.random.split(key, 3)
+    info = initialize_model(k_init, model, model_kwargs=dict(model_kwargs),
+                            init_strategy=init_to_median(num_samples=15))  # fmt: skip
+    median, unravel = ravel_pytree(info.param_info.z)
+    value_and_grad = jax.jit(jax.value_and_grad(lambda x: info.potential_fn(unravel(x))))
+    points = np.asarray(median, dtype=float)[None]
+    if starts > 1:
+        points = np.concatenate(
+            [points, prior_draws_flat(model, model_kwargs, k_points, starts - 1)]
+        )
+    found = laplace_from(value_and_grad, points, k_start, chains)
+    if found is None:
+        return None
+    cov, draws, _, _ = found
+    init = jax.vmap(unravel)(jax.numpy.asarray(draws))
     if chains == 1:
         init = jax.tree_util.tree_map(lambda a: a[0], init)
     return cov, init
@@ -126,6 +186,7 @@ def fit(
     forward_mode: bool = False,
     regularize_mass_matrix: bool = True,
     laplace_start: bool = False,
+    laplace_starts: int = LAPLACE_STARTS,
     progress: bool = True,
     dims: Mapping | None = None,
     coords: Mapping | None = None,
@@ -140,13 +201,15 @@ def fit(
     ``regularize_mass_matrix`` shrinks each warm-up window's covariance estimate towards
     ``1e-3 I`` (numpyro's default); turn it off for a posterior far narrower than that in the
     unconstrained space, where the shrinkage, not the posterior, would set the step size.
-    ``laplace_start``: warm-up from the Laplace approximation (:func:`laplace`).
+    ``laplace_start``: warm-up from the Laplace approximation (:func:`laplace`), its mode the
+    best of ``laplace_starts`` BFGS runs.
     """
     key = jax.random.PRNGKey(seed)
     k_prior, k_mcmc, k_post = jax.random.split(key, 3)
     start = None
     if laplace_start:
-        start = laplace(model, {**data, **observed}, jax.random.fold_in(k_mcmc, 1), chains)
+        start = laplace(model, {**data, **observed}, jax.random.fold_in(k_mcmc, 1), chains,
+                        starts=laplace_starts)  # fmt: skip
     inverse_mass = None
     if start is not None:
         inverse_mass = start[0] if dense_mass else np.diag(start[0])

@@ -25,11 +25,13 @@ import jax
 import numpy as np
 import pandas as pd
 import scipy.stats
+from jax.flatten_util import ravel_pytree
 from numpyro.infer import Predictive, init_to_median
 from numpyro.infer.hmc import hmc
 from numpyro.infer.util import initialize_model
 
 from uavuq_bayes.errors import InputError
+from uavuq_bayes.inference import nuts
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,17 +91,18 @@ def run(
     each (``warmup`` + ``draws``), ranks of ``parameters`` among ``n_ranks`` draws of it.
 
     ``nuts_options``: the problem's NUTS settings (``target_accept``, ``dense_mass``,
-    ``forward_mode``, ``regularize_mass_matrix``, ``max_tree_depth``; ``laplace_start`` is not
-    supported here). ``fit_model``: fit another model than the one that made the data (default
-    ``model``) — a negative control: a fit model that differs from the generating one must fail
-    the tests. ``batch`` fits run as one vectorised computation (numpyro's NUTS kernel under
+    ``forward_mode``, ``regularize_mass_matrix``, ``max_tree_depth``, ``laplace_start``,
+    ``laplace_starts``), applied as :func:`~uavuq_bayes.inference.nuts.fit` applies them: with
+    ``laplace_start`` each fit starts from its own Laplace approximation (the best of
+    ``laplace_starts`` BFGS runs from the same prior start points). ``fit_model``: fit another
+    model than the one that made the data (default ``model``) — a negative control: a fit
+    model that differs from the generating one must fail the tests. ``batch`` fits run as one vectorised computation (numpyro's NUTS kernel under
     ``vmap``: every fit keeps its own step size, mass matrix and trees), which for small models
-    costs little more than one fit; the chains start, as :func:`~uavuq_bayes.inference.nuts.fit`'s
-    do, from the median of 15 prior draws.
+    costs little more than one fit.
     """
     options = dict(nuts_options or {})
-    if options.pop("laplace_start", False):
-        raise InputError("sbc: laplace_start is not supported; fits start from prior medians")
+    laplace_start = bool(options.pop("laplace_start", False))
+    starts = int(options.pop("laplace_starts", nuts.LAPLACE_STARTS))
     unknown = set(options) - {"target_accept", "dense_mass", "forward_mode",
                               "regularize_mass_matrix", "max_tree_depth"}  # fmt: skip
     if unknown:
@@ -111,16 +114,41 @@ def run(
     prior = Predictive(model, num_samples=replications)(k_prior, **data)
     fit_model = fit_model or model
     forward = bool(options.get("forward_mode", False))
-    info = initialize_model(k_init, fit_model, model_kwargs={**data, observed: prior[observed][0]},
+    dense = bool(options.get("dense_mass", False))
+    kwargs0 = {**data, observed: prior[observed][0]}
+    info = initialize_model(k_init, fit_model, model_kwargs=kwargs0,
                             init_strategy=init_to_median(num_samples=15), dynamic_args=True,
                             forward_mode_differentiation=forward)  # fmt: skip
-    init_kernel, sample_kernel = hmc(potential_fn_gen=info.potential_fn, algo="NUTS")
+    median, unravel = ravel_pytree(info.param_info.z)
+    d = median.size
+    if laplace_start:  # as nuts.fit: the best of `starts` BFGS runs, the same start points
+        value_and_grad = jax.jit(jax.value_and_grad(
+            lambda x, y: info.potential_fn(**data, **{observed: y})(unravel(x))
+        ))  # fmt: skip
+        points = np.asarray(median, dtype=float)[None]
+        if starts > 1:
+            extra = nuts.prior_draws_flat(fit_model, kwargs0, jax.random.fold_in(k_init, 1),
+                                          starts - 1)  # fmt: skip
+            points = np.concatenate([points, extra])
     keep = np.linspace(0, draws - 1, n_ranks).round().astype(int)
 
-    def one(key, y):
+    def start_of(r: int):
+        """Flat start and inverse mass matrix of fit ``r`` (numpyro's defaults without Laplace)."""
+        identity = np.eye(d) if dense else np.ones(d)
+        if not laplace_start:
+            return np.asarray(median, dtype=float), identity
+        y = prior[observed][r]
+        found = nuts.laplace_from(lambda x: value_and_grad(x, y), points,
+                                  jax.random.fold_in(k_init, 2 + r), 1)  # fmt: skip
+        if found is None:
+            return np.asarray(median, dtype=float), identity
+        cov, draw, _, _ = found
+        return draw[0], cov if dense else np.diag(cov)
+
+    def one(key, y, z0, inverse_mass):
         kw = {**data, observed: y}
         state = init_kernel(
-            info.param_info.z, warmup, dense_mass=bool(options.get("dense_mass", False)),
+            unravel(z0), warmup, inverse_mass_matrix=inverse_mass, dense_mass=dense,
             target_accept_prob=float(options.get("target_accept", 0.8)),
             max_tree_depth=int(options.get("max_tree_depth", 10)),
             forward_mode_differentiation=forward,
@@ -138,12 +166,16 @@ def run(
         values = jax.vmap(info.postprocess_fn(**kw))(z)
         return {p: values[p] for p in parameters}, diverging.sum()
 
+    init_kernel, sample_kernel = hmc(potential_fn_gen=info.potential_fn, algo="NUTS")
     fits = jax.jit(jax.vmap(one))
     rank_rows, ess_rows, divergent = [], [], []
     for start in range(0, replications, batch):
         index = np.minimum(np.arange(start, start + batch), replications - 1)
         keys = jax.vmap(lambda i: jax.random.fold_in(k_fit, i))(index)
-        values, n_div = fits(keys, prior[observed][index])
+        z0, inverse_mass = (
+            np.stack(a) for a in zip(*(start_of(int(r)) for r in index), strict=True)
+        )
+        values, n_div = fits(keys, prior[observed][index], z0, inverse_mass)
         for j, r in enumerate(range(start, min(start + batch, replications))):
             chain = {p: np.asarray(values[p][j]) for p in parameters}
             rank_rows.append({p: ranks(chain[p][keep], float(prior[p][r])) for p in parameters})

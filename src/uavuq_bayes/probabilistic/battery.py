@@ -449,6 +449,25 @@ LOG_SCALES = {"q_mobile": 0.0025, "R_o": 0.0006, "sigma_v": 0.04, "sigma_q_sp": 
 SOFTPLUS_SCALES = {"sigma_q_bp": 0.3}
 
 
+# NUTS settings of the battery fit (`uavuq fit battery`, the SBC and the coverage study).
+# In the coordinates of battery_model the posterior is near unit-scale Gaussian: at an
+# acceptance target of 0.65 NUTS takes about 5 leapfrog steps per iteration (6.4 at
+# 0.8) for the same ESS per draw, with no divergences in 4 x 1000 draws. Forward mode:
+# five coordinates through two 285-step scans (1.3 ms per gradient against 1.9).
+# Laplace start from the best of 8 BFGS runs: for a cell whose R_o lies well below the
+# prior median the posterior has a second, poor mode (q_mobile and sigma_q_bp far too
+# high, log density ~120 lower) on the way from the prior median, where chains started
+# there stay, with good R-hat and ESS; simulation-based calibration found it
+# (benchmarks/RESULTS.md, "SBC").
+NUTS_OPTIONS = {
+    "dense_mass": True,
+    "forward_mode": True,
+    "target_accept": 0.65,
+    "laplace_start": True,
+    "laplace_starts": 8,
+}
+
+
 def _centre(prior: dist.Distribution) -> float:
     if isinstance(prior, dist.LogNormal):
         return math.exp(float(prior.base_dist.loc))
@@ -559,11 +578,7 @@ def calibration_problem(paths: Sequence[Path]):
         attrs=attrs,
         dims={"voltage_v": ["block"]},
         coords={"block": np.arange(n)},
-        # In the coordinates of battery_model the posterior is near unit-scale Gaussian: at an
-        # acceptance target of 0.65 NUTS takes about 5 leapfrog steps per iteration (6.4 at
-        # 0.8) for the same ESS per draw, with no divergences in 4 x 1000 draws. Forward mode:
-        # five coordinates through two 285-step scans (1.3 ms per gradient against 1.9).
-        nuts_options={"dense_mass": True, "forward_mode": True, "target_accept": 0.65},
+        nuts_options=dict(NUTS_OPTIONS),
     )
 
 

@@ -424,7 +424,14 @@ def calibration_problem(paths: Sequence[Path]):
         # The posterior sd of log k_e is about 4e-4: numpyro's shrinkage of the warm-up
         # covariance towards 1e-3 I would set the step size (113-187 leapfrog steps per
         # iteration with it, 8 without; benchmarks/RESULTS.md).
-        nuts_options={"dense_mass": True, "regularize_mass_matrix": False, "laplace_start": True},
+        # One BFGS start (the prior median): the motor's SBC has not been run, so no second
+        # mode is known, and each start costs seconds of the 180 s budget.
+        nuts_options={
+            "dense_mass": True,
+            "regularize_mass_matrix": False,
+            "laplace_start": True,
+            "laplace_starts": 1,
+        },  # fmt: skip
     )
 
 
