@@ -241,3 +241,14 @@ def test_cli_exits_2_on_bad_input_and_refuses_to_overwrite(posteriors, tmp_path,
     both = ["--posterior", str(posteriors["battery"]), "--posterior", str(posteriors["motor"])]
     result = runner.invoke(app, ["assess", "faults", *both, "--out", str(assessment)])
     assert result.exit_code == 2 and "already exists" in result.output
+
+
+def test_signature_grids_stop_short_of_a_fault_that_empties_the_cell():
+    """The isolator's largest capacity fade: 90 % (a 99 % fade drained the cell within the
+    horizon and one such solve held its vmapped chunk for half an hour)."""
+    campaign = dg.campaign_from_mapping({})
+    grids = {s.kind: dg.magnitude_grid(s) for s in campaign.faults}
+    assert grids["capacity_fade"].max() == pytest.approx(0.9)
+    assert grids["switch_open"].max() == pytest.approx(0.2)  # twice the largest, 0.1
+    for spec in campaign.faults:
+        assert grids[spec.kind].max() >= max(spec.magnitudes)

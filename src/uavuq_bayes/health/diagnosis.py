@@ -610,7 +610,7 @@ def _run_fn(campaign: Campaign) -> Callable:
         duty = Jitter(jnp.asarray(campaign.duty), rep.jitter_amplitude, rep.freqs, rep.phases,
                       campaign.warmup_s)  # fmt: skip
         kw = dict(mode="dq", solver=campaign.solver, rtol=rtol,
-                  atol=rtol * campaign.atol / campaign.rtol, max_steps=1_000_000)  # fmt: skip
+                  atol=rtol * campaign.atol / campaign.rtol, max_steps=MAX_STEPS)  # fmt: skip
         y0 = hover_state(params, duty(0.0), rep.values["soc_0"])
         # One run through warm-up and horizon, saved over the horizon; onsets count from its start.
         fault = dataclasses.replace(rep.fault, onset=rep.fault.onset + campaign.warmup_s)
@@ -650,7 +650,14 @@ def simulate(campaign: Campaign, reps: Replications, rtol=None) -> dict:
     fn = _run_fn(_simulation_settings(campaign))
     out = propagation.propagate(fn, rows, chunk_size=chunk)
     first = np.unique(index, return_index=True)[1]  # each run's first place in the padded order
-    return {name: value[first] for name, value in out.items()}
+    out = {name: value[first] for name, value in out.items()}
+    bad = np.flatnonzero(~np.all([np.isfinite(v).all(axis=1) for v in out.values()], axis=0))
+    if bad.size:
+        raise InputError(
+            f"campaign: {bad.size} run(s) did not complete within {MAX_STEPS} solver steps "
+            f"(first: row {bad[0]} of {n}); lower the largest fault magnitudes or the horizon"
+        )
+    return out
 
 
 def measure(clean: Mapping[str, np.ndarray], reps: Replications) -> dict[str, np.ndarray]:
@@ -819,12 +826,20 @@ class Isolator:
     calibration: Mapping[str, np.ndarray]  # channel -> (N_cal, n_samples) referenced residuals
 
 
+# Largest signature magnitude of a bounded fault, as a fraction of its bound: a 99 % capacity
+# fade empties the cell within the horizon, where the solver then took a million steps (one
+# such lane held its vmapped chunk for half an hour); 90 % leaves it most of its charge.
+SIGNATURE_BOUND_FRACTION = 0.9
+MAX_STEPS = 100_000  # per solve; the campaign's runs take 80-1700 (benchmarks/RESULTS.md)
+
+
 def magnitude_grid(spec: FaultSpec) -> np.ndarray:
-    """Log-spaced magnitudes from a quarter of the smallest to twice the largest (in range)."""
+    """Log-spaced magnitudes from a quarter of the smallest to twice the largest (in range:
+    at most :data:`SIGNATURE_BOUND_FRACTION` of a bounded fault's bound)."""
     kind = faults.KINDS[spec.kind]
     high = 2.0 * max(spec.magnitudes)
     if math.isfinite(kind.max_magnitude):
-        high = min(high, kind.max_magnitude * (1.0 if kind.max_inclusive else 0.99))
+        high = min(high, max(max(spec.magnitudes), SIGNATURE_BOUND_FRACTION * kind.max_magnitude))
     return np.geomspace(min(spec.magnitudes) / 4.0, high, N_SIGNATURE_MAGNITUDES)
 
 
