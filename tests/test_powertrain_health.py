@@ -83,7 +83,7 @@ def test_the_forecast_is_scored_on_the_shipped_flight_from_every_prediction_time
     np.testing.assert_allclose(
         table["t_pred_s"], [0.0, *np.round(eod_true * np.array([0.25, 0.5, 0.75, 0.9]))]
     )
-    assert (table["eod_true_s"] == eod_true).all()
+    np.testing.assert_allclose(table["eod_true_s"], eod_true, rtol=1e-5)  # CSV: 6 digits
     assert (table["eod_q05_s"] <= table["eod_median_s"]).all()
     assert (table["eod_median_s"] <= table["eod_q95_s"]).all()
     scores = json.loads((out / "prognostics.json").read_text())
