@@ -64,12 +64,16 @@ def step_current(t: float) -> float:
     return STEP_PROFILE[-1][0]
 
 
-def progpy_discharge(load: Callable[[float], float], seed: int) -> pd.DataFrame:
-    """One progpy discharge to EOD at 1 Hz with process and sensor noise.
+PROGPY_INTEGRATION = {
+    "method": "rk4",
+    "dt_s": DT_S,
+    "saved_every_s": 1.0,
+    "stop": "EOD event (V <= V_EOD = 3.0 V)",
+}
 
-    Row ``k`` holds the current applied over ``(t_{k-1}, t_k]`` (the last RK4 step before
-    ``t_k``), the convention of :mod:`uavuq_bayes.datasets`.
-    """
+
+def _true_progpy_cell():
+    """progpy's BatteryElectroChemEOD with :data:`BATTERY_TRUTH` and Eq. (2) process noise."""
     from progpy.models import BatteryElectroChemEOD
 
     noise = dict.fromkeys(BatteryElectroChemEOD.states, 0.0)
@@ -77,6 +81,16 @@ def progpy_discharge(load: Callable[[float], float], seed: int) -> pd.DataFrame:
     noise["qpB"] = BATTERY_PROCESS_NOISE["sigma_q_bp"] / np.sqrt(DT_S)
     truth = {PROGPY_NAMES[k]: v for k, v in BATTERY_TRUTH.items()}
     model = BatteryElectroChemEOD(process_noise=noise, measurement_noise=0.0, **truth)
+    return model
+
+
+def progpy_discharge(load: Callable[[float], float], seed: int) -> pd.DataFrame:
+    """One progpy discharge to EOD at 1 Hz with process and sensor noise.
+
+    Row ``k`` holds the current applied over ``(t_{k-1}, t_k]`` (the last RK4 step before
+    ``t_k``), the convention of :mod:`uavuq_bayes.datasets`.
+    """
+    model = _true_progpy_cell()
     np.random.seed(seed)  # noqa: NPY002 - progpy draws from numpy's global generator
     result = model.simulate_to_threshold(
         lambda t, x=None: model.InputContainer({"i": load(t)}),
@@ -112,13 +126,7 @@ def progpy_flight(power: Callable[[float], float], seed: int) -> tuple[pd.DataFr
     ``time_s[k]``) and the true EOD time (s), the threshold crossing interpolated between the
     last two RK4 steps.
     """
-    from progpy.models import BatteryElectroChemEOD
-
-    noise = dict.fromkeys(BatteryElectroChemEOD.states, 0.0)
-    noise["qpS"] = BATTERY_PROCESS_NOISE["sigma_q_sp"] / np.sqrt(DT_S)
-    noise["qpB"] = BATTERY_PROCESS_NOISE["sigma_q_bp"] / np.sqrt(DT_S)
-    truth = {PROGPY_NAMES[k]: v for k, v in BATTERY_TRUTH.items()}
-    model = BatteryElectroChemEOD(process_noise=noise, measurement_noise=0.0, **truth)
+    model = _true_progpy_cell()
 
     def load(t, x=None):
         v = 4.1 if x is None else float(np.squeeze(model.output(x)["v"]))
@@ -174,12 +182,7 @@ def flight_files() -> list[Generated]:
         "kind": "flight",
         "generator": "progpy.models.BatteryElectroChemEOD.simulate_to_threshold (uavuq_bayes.datagen.progpy_flight)",
         "versions": _versions("progpy", "numpy", "jax"),
-        "integration": {
-            "method": "rk4",
-            "dt_s": DT_S,
-            "saved_every_s": 1.0,
-            "stop": "EOD event (V <= V_EOD = 3.0 V)",
-        },  # fmt: skip
+        "integration": dict(PROGPY_INTEGRATION),
         "load": {
             "kind": "power, i = P / V",
             "mission": FLIGHT_MISSION,
@@ -222,12 +225,7 @@ def battery_files() -> list[Generated]:
             "kind": "battery",
             "generator": "progpy.models.BatteryElectroChemEOD.simulate_to_threshold",
             "versions": _versions("progpy", "numpy"),
-            "integration": {
-                "method": "rk4",
-                "dt_s": DT_S,
-                "saved_every_s": 1.0,
-                "stop": "EOD event (V <= V_EOD = 3.0 V)",
-            },  # fmt: skip
+            "integration": dict(PROGPY_INTEGRATION),
             "load": load_entry,
             "true_parameters": dict(BATTERY_TRUTH),
             "other_parameters": "progpy BatteryElectroChemEOD defaults (= BatteryParams())",
