@@ -36,9 +36,9 @@ def main() -> None:
     parser.add_argument("--draws", type=int, default=1000)
     args = parser.parse_args()
 
-    from uavuq_bayes.inference import nuts
+    from uavuq_bayes import parallel
 
-    nuts.use_host_devices(args.chains)  # before JAX's first computation
+    parallel.use_host_devices(args.chains)  # before JAX's first computation
 
     import arviz as az
     import numpy as np

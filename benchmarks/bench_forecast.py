@@ -2,7 +2,8 @@
 
 Work: the shipped survey mission (data/mission_survey.csv), 2000 samples; the posterior is the
 NetCDF given as the first argument, or a synthetic one around the default cell (q_mobile 1 %,
-R_o 3 %, sigma_q = 1 C/s^0.5). Timed after compilation, best of 3:
+R_o 3 %, sigma_q = 1 C/s^0.5). Timed after compilation, best of 3, the samples spread over
+the cores (:mod:`uavuq_bayes.parallel`):
 
 1. the forecast from the pad (t = 0, a full cell);
 2. the forecast from t_pred = 1200 s of a synthetic flight (the filtered state given), and the
@@ -29,20 +30,24 @@ import sys
 import time
 import warnings
 
-import jax
-import jax.numpy as jnp
-import numpy as np
-from _common import best_of, machine, table
+from uavuq_bayes import parallel
 
-import uavuq_bayes  # noqa: F401  (float64)
-from uavuq_bayes import inputs, solve
-from uavuq_bayes.health import prognosis as pg
-from uavuq_bayes.health.state_estimation import Flight, filter_states
-from uavuq_bayes.load_models import read_mission
-from uavuq_bayes.physics import battery as bat
-from uavuq_bayes.solve import battery_trajectory
-from uavuq_bayes.uncertainty import taxonomy
-from uavuq_bayes.uncertainty.distributions import stochastic_discharge
+parallel.use_host_devices()  # before JAX starts: the forecast's samples spread over the cores
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+from _common import best_of, machine, table  # noqa: E402
+
+import uavuq_bayes  # noqa: E402, F401  (float64)
+from uavuq_bayes import inputs, solve  # noqa: E402
+from uavuq_bayes.health import prognosis as pg  # noqa: E402
+from uavuq_bayes.health.state_estimation import Flight, filter_states  # noqa: E402
+from uavuq_bayes.load_models import read_mission  # noqa: E402
+from uavuq_bayes.physics import battery as bat  # noqa: E402
+from uavuq_bayes.solve import battery_trajectory  # noqa: E402
+from uavuq_bayes.uncertainty import taxonomy  # noqa: E402
+from uavuq_bayes.uncertainty.distributions import stochastic_discharge  # noqa: E402
 
 N = 2000
 N_PROGPY = 10
@@ -181,7 +186,10 @@ def main():
             "-",
         ],
     ]
-    print(f"machine: {machine()}; jax {jax.__version__}; posterior: {source}")
+    print(
+        f"machine: {machine()}; jax {jax.__version__}; posterior: {source}; "
+        f"samples spread over {parallel.n_shards()} CPU device(s)"
+    )
     print(table(["work", "time (after compilation)", "first call"], rows))
     print(f"\nforecast from the pad: {pg.summary(ds)}")
 

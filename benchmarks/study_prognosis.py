@@ -304,10 +304,9 @@ def main():
     b.add_argument("--out", default="runs/prognosis")
     b.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    if args.part == "coverage":
-        from uavuq_bayes.inference import nuts
+    from uavuq_bayes import parallel
 
-        nuts.use_host_devices(2)
+    parallel.use_host_devices()  # before JAX starts: fit chains and forecasts on every core
     import uavuq_bayes  # noqa: F401  (float64)
 
     {"shipped": shipped, "coverage": coverage}[args.part](args)

@@ -289,9 +289,12 @@ def run(
     Re-running into the same --out skips the steps whose settings and inputs are unchanged.
     Exits 3 when a calibration step's diagnostics gate failed (its results are still written).
     """
-    from uavuq_bayes.inference import nuts
+    import os
 
-    nuts.use_host_devices(_most_chains(workflow))  # before JAX starts: fit chains in parallel
+    from uavuq_bayes import parallel
+
+    # Before JAX starts: fit chains in parallel, and batches spread over the cores.
+    parallel.use_host_devices(max(_most_chains(workflow), os.cpu_count() or 1))
     from uavuq_bayes.workflow import run_workflow
 
     manifest = run_workflow(
@@ -333,9 +336,9 @@ def fit(
     force: bool = typer.Option(False, help="Overwrite an existing --out."),
 ) -> None:
     """Calibrate a component to data by NUTS; exit 3 if the diagnostics gate fails."""
-    from uavuq_bayes.inference import nuts
+    from uavuq_bayes import parallel
 
-    nuts.use_host_devices(chains)
+    parallel.use_host_devices(chains)
     from uavuq_bayes.inference.calibrate import calibrate
 
     _, gate = calibrate(
@@ -422,6 +425,9 @@ def forecast_eod(
 
     The cell is the one of the fit (its fixed parameters are recorded in --posterior).
     """
+    from uavuq_bayes import parallel
+
+    parallel.use_host_devices()  # before JAX starts: the samples spread over the cores
     import jax
 
     from uavuq_bayes import io

@@ -48,7 +48,7 @@ import jax.numpy as jnp
 import numpy as np
 import xarray as xr
 
-from uavuq_bayes import io
+from uavuq_bayes import io, parallel
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.health.state_estimation import Flight, StateBelief, filter_states
 from uavuq_bayes.inputs import Piecewise
@@ -314,12 +314,14 @@ def forecast_eod(
     # The fan runs to well past the mission's end, on a grid of fixed size (one compilation).
     t_fan = min(t_max, max(1.5 * mission.end_time, t_pred + 0.5 * mission.end_time))
     save_ts = jnp.linspace(t_pred, t_fan, n_save)
+    # The samples are spread over the cores the process exposes (uavuq_bayes.parallel).
+    batch, _ = parallel.shard_rows((src["x0"], src["draws"], src["brownian"], src["multipliers"]))
     eod, voltage = _simulate(
-        params, mission.plan, src["x0"], src["draws"], src["brownian"], src["multipliers"],
-        jnp.asarray(t_pred), jnp.asarray(t_max), save_ts, noise_dt, rtol,
+        params, mission.plan, *batch, jnp.asarray(t_pred), jnp.asarray(t_max), save_ts,
+        noise_dt, rtol,
     )  # fmt: skip
-    eod = np.asarray(eod)
-    return _dataset(mission, src, eod, np.asarray(voltage), np.asarray(save_ts), t_pred, frozen)
+    eod, voltage = np.asarray(eod)[:n], np.asarray(voltage)[:n]
+    return _dataset(mission, src, eod, voltage, np.asarray(save_ts), t_pred, frozen)
 
 
 def _dataset(mission, src, eod, voltage, save_ts, t_pred, frozen) -> xr.Dataset:

@@ -27,7 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from uavuq_bayes import datasets
+from uavuq_bayes import datasets, parallel
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.physics import battery as bat
 from uavuq_bayes.uncertainty import taxonomy
@@ -152,8 +152,10 @@ def filter_states(
         raise InputError(f"update interval must be positive, got {update_dt:g}")
     grid = tuple(jnp.asarray(a) for a in _grid(flight, t_pred, update_dt))
     names = ("q_mobile", "R_o", "sigma_v", "sigma_q_sp", "sigma_q_bp")
-    mean, cov = _filter_batch(params, grid, {k: jnp.asarray(draws[k]) for k in names})
-    return StateBelief(float(t_pred), mean, cov)
+    # The draws are spread over the cores the process exposes (uavuq_bayes.parallel).
+    batch, n = parallel.shard_rows({k: jnp.asarray(draws[k]) for k in names})
+    mean, cov = _filter_batch(params, grid, batch)
+    return StateBelief(float(t_pred), mean[:n], cov[:n])
 
 
 @eqx.filter_jit

@@ -7,7 +7,7 @@ the groups ``prior``, ``prior_predictive``, ``posterior``, ``sample_stats``, ``l
 ``observed_data`` and ``posterior_predictive``.
 
 Chains run in parallel when JAX has as many devices as chains — call
-:func:`use_host_devices` before JAX starts computing (the CLI does) — and sequentially
+:func:`uavuq_bayes.parallel.use_host_devices` before JAX starts computing (the CLI does) — and sequentially
 otherwise.
 
 ``laplace_start`` (:func:`laplace`) begins warm-up from the posterior's Laplace approximation
@@ -22,13 +22,11 @@ one in the battery fit).
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Mapping
 
 import arviz as az
 import jax
 import numpy as np
-import numpyro
 from numpyro.infer import MCMC, NUTS, Predictive, init_to_median
 
 # Per-draw sampler statistics kept in sample_stats (ArviZ names: diverging, energy, lp,
@@ -36,14 +34,6 @@ from numpyro.infer import MCMC, NUTS, Predictive, init_to_median
 SAMPLE_STATS = (
     "diverging", "energy", "potential_energy", "num_steps", "accept_prob", "adapt_state.step_size",
 )  # fmt: skip
-
-
-def use_host_devices(n: int | None = None) -> None:
-    """Expose ``n`` (default: all cores) CPU devices to JAX so NUTS chains run in parallel.
-
-    Must run before JAX's first computation; afterwards it has no effect.
-    """
-    numpyro.set_host_device_count(n or os.cpu_count() or 1)
 
 
 LAPLACE_STARTS = 8  # BFGS starts: the prior median and 7 prior draws
@@ -99,14 +89,22 @@ def laplace_from(value_and_grad: Callable, starts: np.ndarray, key, chains: int)
 
 def prior_draws_flat(model, model_kwargs: Mapping, key, n: int) -> np.ndarray:
     """``(n, d)`` flat unconstrained points drawn from the prior (numpyro's ``init_to_sample``,
-    one batched call)."""
+    one call per key of ``split(key, n)``).
+
+    One key at a time, not numpyro's batched call over the keys: that compiles a vmapped
+    initialisation of the whole model (5.5 s of the battery fit), where single calls reuse
+    what the first initialisation compiled (0.1 s each). The draws are the same.
+    """
     from jax.flatten_util import ravel_pytree
     from numpyro.infer import init_to_sample
     from numpyro.infer.util import initialize_model
 
-    info = initialize_model(jax.random.split(key, n), model, model_kwargs=dict(model_kwargs),
-                            init_strategy=init_to_sample)  # fmt: skip
-    return np.asarray(jax.vmap(lambda z: ravel_pytree(z)[0])(info.param_info.z), dtype=float)
+    rows = []
+    for k in jax.random.split(key, n):
+        info = initialize_model(k, model, model_kwargs=dict(model_kwargs),
+                                init_strategy=init_to_sample)  # fmt: skip
+        rows.append(np.asarray(ravel_pytree(info.param_info.z)[0], dtype=float))
+    return np.stack(rows)
 
 
 def laplace(model, model_kwargs: Mapping, key, chains: int, starts: int = LAPLACE_STARTS):
@@ -227,13 +225,15 @@ def fit(
     )
     mcmc.run(k_mcmc, **data, **observed, init_params=None if start is None else start[1],
              extra_fields=SAMPLE_STATS)  # fmt: skip
-    prior = Predictive(model, num_samples=prior_draws)(k_prior, **data)
+    # parallel: one vmapped call, which compiles the model's jitted pieces once for the batch
+    # (numpyro's default, a lax.map over draws, compiles the whole model again, twice).
+    prior = Predictive(model, num_samples=prior_draws, parallel=True)(k_prior, **data)
     samples = mcmc.get_samples()
     n_total = chains * draws
     if predictive_draws is not None and predictive_draws < n_total:
         keep = np.linspace(0, n_total - 1, predictive_draws).astype(int)
         samples = {k: v[keep] for k, v in samples.items()}
-    post_pred = Predictive(model, posterior_samples=samples)(k_post, **data)
+    post_pred = Predictive(model, posterior_samples=samples, parallel=True)(k_post, **data)
     obs_names = [name for name in observed if observed[name] is not None]
     idata = az.from_numpyro(
         mcmc,

@@ -325,6 +325,10 @@ def _experiment_voltage(params: bat.BatteryParams, d: dict):
     return jax.jvp(voltage_of, (q_s_p,), (jnp.ones_like(q_s_p),))
 
 
+# The model's heavy pieces are compiled as units (``jax.jit``; inlined under an outer jit).
+# numpyro runs a model eagerly to find its sites and starting point, and op by op that
+# compiled some 150 small kernels (about 9 s of a 60 s fit).
+@jax.jit
 def block_voltage(params: bat.BatteryParams, data: BatteryData):
     """Noise-free block-mean voltage (V) and its sensitivity to ``q_s_p`` (V/C), ``(E, M)``."""
     names = ("dq_s_p", "dq_s_n", "moved", "i_o", "current", "dt", "lead")
@@ -379,9 +383,44 @@ def _filter(r, h, var_e, k, data_e):
     return jnp.where(real, ll, 0.0).sum()
 
 
+@jax.jit
+def _log_prob(loc, H, sigma_v, sigma_q_sp, sigma_q_bp, d: BatteryData, value):
+    """:meth:`BlockKalman.log_prob`: the filters of every experiment, summed."""
+    grid = jnp.zeros(d.shape, value.dtype).at[d.index[0], d.index[1]].set(value)
+    var_e = sigma_v**2 / d.count
+    noise = sigma_q_sp**2 * d.K_sp + sigma_q_bp**2 * d.K_bp
+    ll = jax.vmap(_filter)(grid - loc, H, var_e, noise, (d.Phi, d.g, d.mask))
+    return ll.sum()
+
+
 def _sqrt_psd(k: jax.Array) -> jax.Array:
     w, u = jnp.linalg.eigh(k)
     return u * jnp.sqrt(jnp.clip(w, 0.0))[..., None, :]
+
+
+@jax.jit
+def _sample(loc, H, sigma_v, sigma_q_sp, sigma_q_bp, d: BatteryData, keys):
+    """:meth:`BlockKalman.sample`: one draw of the observed block means per key."""
+    root_sp, root_bp = _sqrt_psd(d.K_sp), _sqrt_psd(d.K_bp)
+
+    def one(k):
+        k_state, k_obs = jax.random.split(k)
+        shocks = jax.random.normal(k_state, d.shape + (2, 3))
+
+        def step(z, inp):
+            phi_b, g_b, r_sp, r_bp, w = inp
+            noise = sigma_q_sp * r_sp @ w[0] + sigma_q_bp * r_bp @ w[1]
+            return phi_b @ z + noise[:2], g_b @ z + noise[2]
+
+        def path(phi, g, r_sp, r_bp, w):
+            return jax.lax.scan(step, jnp.zeros(2), (phi, g, r_sp, r_bp, w))[1]
+
+        d_mean = jax.vmap(path)(d.Phi, d.g, root_sp, root_bp, shocks)
+        e = sigma_v / jnp.sqrt(d.count) * jax.random.normal(k_obs, d.shape)
+        grid = loc + H * d_mean + e
+        return grid[d.index[0], d.index[1]]
+
+    return jax.vmap(one)(keys)
 
 
 class BlockKalman(dist.Distribution):
@@ -400,39 +439,14 @@ class BlockKalman(dist.Distribution):
         self.sigma_v, self.sigma_q_sp, self.sigma_q_bp = sigma_v, sigma_q_sp, sigma_q_bp
         super().__init__(batch_shape=(), event_shape=(data.index.shape[1],))
 
-    def _noise(self):
-        return self.sigma_q_sp**2 * self.data.K_sp + self.sigma_q_bp**2 * self.data.K_bp
-
     def log_prob(self, value):
-        d = self.data
-        grid = jnp.zeros(d.shape, value.dtype).at[d.index[0], d.index[1]].set(value)
-        var_e = self.sigma_v**2 / d.count
-        ll = jax.vmap(_filter)(grid - self.loc, self.H, var_e, self._noise(), (d.Phi, d.g, d.mask))
-        return ll.sum()
+        return _log_prob(self.loc, self.H, self.sigma_v, self.sigma_q_sp, self.sigma_q_bp,
+                         self.data, value)  # fmt: skip
 
     def sample(self, key, sample_shape=()):
-        d = self.data
         n = int(np.prod(sample_shape))
-        root_sp, root_bp = _sqrt_psd(d.K_sp), _sqrt_psd(d.K_bp)
-
-        def one(k):
-            k_state, k_obs = jax.random.split(k)
-            shocks = jax.random.normal(k_state, d.shape + (2, 3))
-
-            def step(z, inp):
-                phi_b, g_b, r_sp, r_bp, w = inp
-                noise = self.sigma_q_sp * r_sp @ w[0] + self.sigma_q_bp * r_bp @ w[1]
-                return phi_b @ z + noise[:2], g_b @ z + noise[2]
-
-            def path(phi, g, r_sp, r_bp, w):
-                return jax.lax.scan(step, jnp.zeros(2), (phi, g, r_sp, r_bp, w))[1]
-
-            d_mean = jax.vmap(path)(d.Phi, d.g, root_sp, root_bp, shocks)
-            e = self.sigma_v / jnp.sqrt(d.count) * jax.random.normal(k_obs, d.shape)
-            grid = self.loc + self.H * d_mean + e
-            return grid[d.index[0], d.index[1]]
-
-        out = jax.vmap(one)(jax.random.split(key, max(n, 1)))
+        out = _sample(self.loc, self.H, self.sigma_v, self.sigma_q_sp, self.sigma_q_bp,
+                      self.data, jax.random.split(key, max(n, 1)))  # fmt: skip
         return out.reshape(tuple(sample_shape) + self.event_shape)
 
 

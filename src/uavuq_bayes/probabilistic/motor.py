@@ -338,6 +338,9 @@ def spin_up_tests(
     return tests, observed
 
 
+# Compiled as a unit (inlined under an outer jit): numpyro runs the model eagerly to find
+# its sites and starting point, which op by op compiled some 390 small kernels.
+@eqx.filter_jit
 def tests_means(motor: mot.MotorParams, tests: SpinUpTests, propeller=None):
     """:func:`spin_up_means` of every test: ``(speed, current)``, each ``(test, sample)``."""
     return jax.vmap(
@@ -426,9 +429,13 @@ def calibration_problem(paths: Sequence[Path]):
         # iteration with it, 8 without; benchmarks/RESULTS.md).
         # One BFGS start (the prior median): the motor's SBC has not been run, so no second
         # mode is known, and each start costs seconds of the 180 s budget.
+        # Acceptance target 0.85: at numpyro's 0.8 seed 0 gave one divergent transition in
+        # 4000 draws (in the bulk, z < 1.1: a leapfrog step too long for the stiff dq
+        # dynamics); at 0.85 none, for 10.8-14.6 leapfrog steps per iteration against 6.9-13.6.
         nuts_options={
             "dense_mass": True,
             "regularize_mass_matrix": False,
+            "target_accept": 0.85,
             "laplace_start": True,
             "laplace_starts": 1,
         },  # fmt: skip
