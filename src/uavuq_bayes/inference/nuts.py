@@ -27,7 +27,8 @@ from collections.abc import Callable, Mapping
 import arviz as az
 import jax
 import numpy as np
-from numpyro.infer import MCMC, NUTS, Predictive, init_to_median
+import numpyro
+from numpyro.infer import MCMC, NUTS, Predictive, init_to_median, log_likelihood
 
 # Per-draw sampler statistics kept in sample_stats (ArviZ names: diverging, energy, lp,
 # n_steps and tree_depth, acceptance_rate, step_size): the energy plot and BFMI need energy.
@@ -240,7 +241,19 @@ def fit(
         prior={k: v for k, v in prior.items() if k not in obs_names},
         dims=dict(dims or {}),
         coords=dict(coords or {}),
-        log_likelihood=True,
+        log_likelihood=False,
+    )
+    # ArviZ's own log_likelihood group, but from one vmapped call over every draw: ArviZ
+    # asks numpyro for a lax.map over the draws, which compiles the whole model once more.
+    pointwise = log_likelihood(model, mcmc.get_samples(), parallel=True, **data, **observed)
+    idata.add_groups(
+        log_likelihood=az.dict_to_dataset(
+            {k: np.asarray(v).reshape((chains, draws, *v.shape[1:])) for k, v in pointwise.items()},
+            library=numpyro,
+            dims=dict(dims or {}),
+            coords=dict(coords or {}),
+            skip_event_dims=True,
+        )
     )
     idata.add_groups(
         prior_predictive=_with_chain({k: prior[k] for k in obs_names if k in prior}),
