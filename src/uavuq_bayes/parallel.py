@@ -1,8 +1,8 @@
 """Sample batches spread over the machine's cores.
 
 A vmapped solve runs on one JAX device, and XLA's CPU backend gives one device little more than
-one core. When the process exposes several CPU devices (:func:`uavuq_bayes.inference.nuts.
-use_host_devices`, which the CLI calls before JAX starts), :func:`shard_rows` lays the leading
+one core. When the process exposes several CPU devices (:func:`use_host_devices`, which the
+CLI calls before JAX starts), :func:`shard_rows` lays the leading
 (sample) axis of a batch across them, and a ``jax.jit``-compiled computation over that batch is
 partitioned by XLA's SPMD partitioner: each device integrates its own rows, the while loop of an
 adaptive solve stopping when the slowest row of any device is done. The results are the same

@@ -7,8 +7,8 @@ the groups ``prior``, ``prior_predictive``, ``posterior``, ``sample_stats``, ``l
 ``observed_data`` and ``posterior_predictive``.
 
 Chains run in parallel when JAX has as many devices as chains — call
-:func:`uavuq_bayes.parallel.use_host_devices` before JAX starts computing (the CLI does) — and sequentially
-otherwise.
+:func:`uavuq_bayes.parallel.use_host_devices` before JAX starts computing (the CLI does) — and
+sequentially otherwise.
 
 ``laplace_start`` (:func:`laplace`) begins warm-up from the posterior's Laplace approximation
 — the best mode of ``laplace_starts`` BFGS runs (from the prior median and from prior draws),
