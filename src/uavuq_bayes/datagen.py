@@ -80,8 +80,7 @@ def _true_progpy_cell():
     noise["qpS"] = BATTERY_PROCESS_NOISE["sigma_q_sp"] / np.sqrt(DT_S)
     noise["qpB"] = BATTERY_PROCESS_NOISE["sigma_q_bp"] / np.sqrt(DT_S)
     truth = {PROGPY_NAMES[k]: v for k, v in BATTERY_TRUTH.items()}
-    model = BatteryElectroChemEOD(process_noise=noise, measurement_noise=0.0, **truth)
-    return model
+    return BatteryElectroChemEOD(process_noise=noise, measurement_noise=0.0, **truth)
 
 
 def progpy_discharge(load: Callable[[float], float], seed: int) -> pd.DataFrame:

@@ -106,6 +106,11 @@ RANDOM_CATEGORIES = (
 )
 N_JITTER_TONES = 8
 N_SIGNATURE_MAGNITUDES = 12
+# Largest signature magnitude of a bounded fault, as a fraction of its bound: a 99 % capacity
+# fade empties the cell within the horizon, where the solver then took a million steps (one
+# such lane held its vmapped chunk for half an hour); 90 % leaves it most of its charge.
+SIGNATURE_BOUND_FRACTION = 0.9
+MAX_STEPS = 100_000  # per solve; the campaign's runs take 80-1700 (benchmarks/RESULTS.md)
 N_ISOLATION_WINDOWS = 6
 INDICATOR_BLOCK = 64  # runs per compiled CUSUM call
 TIGHT_TOLERANCE = 1e-10  # the reference solve of the method_numerical check
@@ -824,13 +829,6 @@ class Isolator:
     response: Mapping[str, np.ndarray]  # channel -> (K, J, n_samples): faulted - healthy
     onset: float  # s, onset of the signature runs
     calibration: Mapping[str, np.ndarray]  # channel -> (N_cal, n_samples) referenced residuals
-
-
-# Largest signature magnitude of a bounded fault, as a fraction of its bound: a 99 % capacity
-# fade empties the cell within the horizon, where the solver then took a million steps (one
-# such lane held its vmapped chunk for half an hour); 90 % leaves it most of its charge.
-SIGNATURE_BOUND_FRACTION = 0.9
-MAX_STEPS = 100_000  # per solve; the campaign's runs take 80-1700 (benchmarks/RESULTS.md)
 
 
 def magnitude_grid(spec: FaultSpec) -> np.ndarray:

@@ -227,13 +227,14 @@ def fit(
     mcmc.run(k_mcmc, **data, **observed, init_params=None if start is None else start[1],
              extra_fields=SAMPLE_STATS)  # fmt: skip
     # parallel: one vmapped call, which compiles the model's jitted pieces once for the batch
-    # (numpyro's default, a lax.map over draws, compiles the whole model again, twice).
+    # (numpyro's default, a lax.map over the draws, compiles the whole model again each time).
     prior = Predictive(model, num_samples=prior_draws, parallel=True)(k_prior, **data)
-    samples = mcmc.get_samples()
+    every_draw = mcmc.get_samples()
+    samples = every_draw
     n_total = chains * draws
     if predictive_draws is not None and predictive_draws < n_total:
         keep = np.linspace(0, n_total - 1, predictive_draws).astype(int)
-        samples = {k: v[keep] for k, v in samples.items()}
+        samples = {k: v[keep] for k, v in every_draw.items()}
     post_pred = Predictive(model, posterior_samples=samples, parallel=True)(k_post, **data)
     obs_names = [name for name in observed if observed[name] is not None]
     idata = az.from_numpyro(
@@ -245,7 +246,7 @@ def fit(
     )
     # ArviZ's own log_likelihood group, but from one vmapped call over every draw: ArviZ
     # asks numpyro for a lax.map over the draws, which compiles the whole model once more.
-    pointwise = log_likelihood(model, mcmc.get_samples(), parallel=True, **data, **observed)
+    pointwise = log_likelihood(model, every_draw, parallel=True, **data, **observed)
     idata.add_groups(
         log_likelihood=az.dict_to_dataset(
             {k: np.asarray(v).reshape((chains, draws, *v.shape[1:])) for k, v in pointwise.items()},

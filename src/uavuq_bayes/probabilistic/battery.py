@@ -327,7 +327,8 @@ def _experiment_voltage(params: bat.BatteryParams, d: dict):
 
 # The model's heavy pieces are compiled as units (``jax.jit``; inlined under an outer jit).
 # numpyro runs a model eagerly to find its sites and starting point, and op by op that
-# compiled some 150 small kernels (about 9 s of a 60 s fit).
+# compiled hundreds of one-op kernels: numpyro's model initialisation took 10.7 s, now 6.9 s
+# (350 compilations in a whole fit, now 131).
 @jax.jit
 def block_voltage(params: bat.BatteryParams, data: BatteryData):
     """Noise-free block-mean voltage (V) and its sensitivity to ``q_s_p`` (V/C), ``(E, M)``."""
