@@ -157,6 +157,28 @@ def test_fixed_step_averaged_mode_follows_the_adaptive_solve(runs):
     np.testing.assert_allclose(out["speed_rad_s"], adaptive, atol=1e-3 * float(adaptive[-1]))
 
 
+@pytest.mark.parametrize("mode", ("averaged", "dq"))
+def test_fixed_rk4_steps_converge_and_close_the_energy_balance(mode):
+    """dt = 2.2e-4 does not divide dt_save = 1e-3: five steps of 2e-4 are taken per interval,
+    so halving dt (ten steps of 1e-4) must cut the error against a tight solve by 2^4 for the
+    smooth dq field (measured 16.9) and by at least 2^2 for the averaged one, whose
+    trapezoidal back-EMF has corners that RK4 steps across (measured 6.3, then 4.4)."""
+    V, duty, t_end = 12.0, 0.5, 0.05
+    tight = pt.simulate_powertrain(
+        PARAMS, duty, t_end, dt_save=DT_SAVE, mode=mode, supply_voltage=V, rtol=1e-11, atol=1e-11
+    )["state"]
+    errors = {}
+    for dt in (2.2e-4, 1e-4):
+        y = pt.simulate_powertrain(
+            PARAMS, duty, t_end, dt_save=DT_SAVE, mode=mode, supply_voltage=V, dt=dt
+        )["state"]
+        assert y.shape == tight.shape
+        errors[dt] = float(jnp.max(jnp.abs(y[:, pt.mot.OMEGA_M] - tight[:, pt.mot.OMEGA_M])))
+        balance = float(pt.energy_balance_error(PARAMS, y[0], y[-1], mode))
+        assert abs(balance) < 1e-3 * float(y[-1, pt.E_IN])
+    assert errors[2.2e-4] / errors[1e-4] > (12.0 if mode == "dq" else 3.5)
+
+
 def test_switching_mode_refuses_a_step_that_cannot_resolve_the_carrier():
     with pytest.raises(ValueError, match="too large for the switching mode"):
         pt.simulate_powertrain(

@@ -144,7 +144,8 @@ def fundamental_phase_voltage(params: ESCParams, V, duty) -> jax.Array:
 
 def line_voltages(params: ESCParams, V, F) -> jax.Array:
     """``[v_ab, v_bc, v_ca] = V SM F`` (V), Eq. (1)."""
-    return V * (params.switch_matrix @ F)
+    # A sum of products, not a matmul: XLA fuses it into the integrator's step (motor.py).
+    return V * jnp.sum(params.switch_matrix * F[..., None, :], axis=-1)
 
 
 def signals(params: ESCParams, ts, V, duty, theta_e=None, mode: str = "switching"):

@@ -93,8 +93,16 @@ def back_emf_shape(theta_e) -> jax.Array:
     """Unit trapezoids ``(f_a, f_b, f_c)`` at electrical angle ``theta_e`` (rad), shape (3,)."""
     shifted = jnp.stack([theta_e, theta_e - 2.0 * math.pi / 3.0, theta_e - 4.0 * math.pi / 3.0])
     # Angular distance from the centre (pi/3) of the flat top, in [0, pi].
-    distance = jnp.abs(jnp.mod(shifted - math.pi / 3.0 + math.pi, 2.0 * math.pi) - math.pi)
+    # Wrapped by floor, not jnp.mod: XLA's float remainder cost 7 ns an element against 0.2 ns,
+    # and a vmapped batch of averaged-mode spin-ups ran 2.7x slower with it (2026-12-15).
+    z = (shifted - math.pi / 3.0 + math.pi) / (2.0 * math.pi)
+    distance = jnp.abs(2.0 * math.pi * (z - jnp.floor(z)) - math.pi)
     return jnp.clip((math.pi / 2.0 - distance) / (math.pi / 6.0), -1.0, 1.0)
+
+
+# Three-vector products are written as sums of elementwise products, not jnp.dot: XLA does
+# not fuse a dot into the elementwise code around it, so each one was a kernel of its own in
+# every stage of every step (with them fused, the switching scan runs 15 % faster).
 
 
 def phase_currents(x: jax.Array) -> jax.Array:
@@ -109,7 +117,7 @@ def back_emf(params: MotorParams, x: jax.Array) -> jax.Array:
 
 def electrical_torque(params: MotorParams, x: jax.Array) -> jax.Array:
     """``T_e = e . i / omega_m = k_e f(theta_e) . i`` (N m), (B.2) without the 1/omega."""
-    return params.k_e * jnp.dot(back_emf_shape(x[THETA_E]), phase_currents(x))
+    return params.k_e * jnp.sum(back_emf_shape(x[THETA_E]) * phase_currents(x))
 
 
 def derivatives(params: MotorParams, x: jax.Array, v_ab, v_bc, T_l) -> jax.Array:
@@ -122,7 +130,7 @@ def derivatives(params: MotorParams, x: jax.Array, v_ab, v_bc, T_l) -> jax.Array
         I_A
     ] / params.L_M
     di_b = (-v_ab + v_bc + e[0] - 2.0 * e[1] + e[2]) * inv_3l - params.R_s * x[I_B] / params.L_M
-    torque = params.k_e * jnp.dot(f, i)
+    torque = params.k_e * jnp.sum(f * i)
     domega = (torque - params.B * x[OMEGA_M] - T_l) / params.J
     return jnp.stack([di_a, di_b, domega, params.pole_pairs * x[OMEGA_M]])
 
@@ -138,13 +146,13 @@ def input_power(x: jax.Array, v_ab, v_bc) -> jax.Array:
 def copper_loss(params: MotorParams, x: jax.Array) -> jax.Array:
     """Ohmic loss in the three phases (W): ``R_s sum i_x^2``."""
     i = phase_currents(x)
-    return params.R_s * jnp.dot(i, i)
+    return params.R_s * jnp.sum(i * i)
 
 
 def magnetic_energy(params: MotorParams, x: jax.Array) -> jax.Array:
     """Energy stored in the phase inductances (J): ``L_M sum i_x^2 / 2``."""
     i = phase_currents(x)
-    return 0.5 * params.L_M * jnp.dot(i, i)
+    return 0.5 * params.L_M * jnp.sum(i * i)
 
 
 def kinetic_energy(params: MotorParams, x: jax.Array) -> jax.Array:

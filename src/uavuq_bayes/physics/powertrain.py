@@ -28,9 +28,11 @@ Modes:
   (zero-order hold of the ESC output, references at mid-step). Sampling the square waves at
   solver stages instead quantises the duty cycle to ``dt f_st`` (benchmarks/RESULTS.md).
 * ``"averaged"``: the ESC's carrier-period averages and the trapezoidal back-EMF, by diffrax
-  Tsit5 (adaptive, or a fixed step). Smooth in time but oscillating at the electrical
-  frequency, with kinks at the trapezoid's corners: about 11 000 adaptive steps per simulated
-  second for the default motor at 12 V.
+  Tsit5 (adaptive), or by fixed classical RK4 steps in a ``lax.scan`` when ``dt`` is given.
+  Smooth in time but oscillating at the electrical frequency, with kinks at the trapezoid's
+  corners: about 11 000 adaptive steps per simulated second for the default motor at 12 V,
+  so batches are best run at a fixed ``dt = 1e-4`` (diffrax's fixed-step Tsit5 took 4-5x as
+  long for the same accuracy: its per-step bookkeeping outweighs the arithmetic).
 * ``"dq"``: also averaged over the electrical period, in the rotor frame
   (:func:`~uavuq_bayes.physics.motor.dq_derivatives`, positive-sequence ESC voltage): no
   oscillation, so the steps are limited by the electrical time constants alone (about 800
@@ -44,6 +46,7 @@ Modes:
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import diffrax
 import equinox as eqx
@@ -160,20 +163,44 @@ def _heun_step(params, t, y, duty, voltage, dt):
     return y + 0.5 * dt * (k1 + k2)
 
 
-def switching_trajectory(params, y0, duty, voltage, *, dt: float, n_sub: int, n_save: int):
-    """States at ``t = k n_sub dt`` (``k < n_save``): fixed switching steps in a ``lax.scan``."""
+def _rk4_step(params, t, y, duty, voltage, dt, mode):
+    """One classical RK4 step of the smooth (``"averaged"``, ``"dq"``) vector field."""
 
-    def step(carry, _):
+    def f(t, y):
+        return rates(params, t, y, duty, voltage, mode)
+
+    k1 = f(t, y)
+    k2 = f(t + 0.5 * dt, y + 0.5 * dt * k1)
+    k3 = f(t + 0.5 * dt, y + 0.5 * dt * k2)
+    k4 = f(t + dt, y + dt * k3)
+    return y + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def fixed_step_trajectory(step, y0, *, dt: float, n_sub: int, n_save: int):
+    """States at ``t = k n_sub dt`` (``k < n_save``) of ``y <- step(t, y, dt)`` in a ``lax.scan``.
+
+    Time comes from the step count, not a running sum: no drift against the carrier.
+    """
+
+    def one(carry, _):
         k, y = carry
-        # Time from the step count, not a running sum: no drift against the carrier.
-        return (k + 1, _heun_step(params, k * dt, y, duty, voltage, dt)), None
+        return (k + 1, step(k * dt, y, dt)), None
 
     def interval(carry, _):
-        new, _ = jax.lax.scan(step, carry, None, length=n_sub, unroll=min(_SCAN_UNROLL, n_sub))
+        new, _ = jax.lax.scan(one, carry, None, length=n_sub, unroll=min(_SCAN_UNROLL, n_sub))
         return new, carry[1]
 
     start = (jnp.asarray(0, dtype=jnp.int64), y0)
     return jax.lax.scan(interval, start, None, length=n_save)[1]
+
+
+def switching_trajectory(params, y0, duty, voltage, *, dt: float, n_sub: int, n_save: int):
+    """States at ``t = k n_sub dt`` (``k < n_save``): fixed switching steps in a ``lax.scan``."""
+
+    def step(t, y, h):
+        return _heun_step(params, t, y, duty, voltage, h)
+
+    return fixed_step_trajectory(step, y0, dt=dt, n_sub=n_sub, n_save=n_save)
 
 
 def outputs(params: PowertrainParams, t, y, duty, voltage=None, mode="averaged", dt=0.0):
@@ -265,22 +292,25 @@ def _simulate(params, duty, voltage, y0, n_save, dt_save, mode, dt, rtol, atol, 
     if mode == "switching":
         n_sub = round(dt_save / dt)
         ys = switching_trajectory(params, y0, duty, voltage, dt=dt, n_sub=n_sub, n_save=n_save)
+    elif dt is not None:
+        # Fixed RK4 steps of at most dt, a whole number of them per save interval.
+        n_sub = max(1, math.ceil(dt_save / dt - 1e-9))
+
+        def step(t, y, h):
+            return _rk4_step(params, t, y, duty, voltage, h, mode)
+
+        ys = fixed_step_trajectory(step, y0, dt=dt_save / n_sub, n_sub=n_sub, n_save=n_save)
     else:
-        controller = (
-            diffrax.ConstantStepSize()
-            if dt is not None
-            else diffrax.PIDController(rtol=rtol, atol=atol)
-        )
         ys = diffrax.diffeqsolve(
             diffrax.ODETerm(VectorField(mode)),
             diffrax.Tsit5(),
             0.0,
             ts[-1],
-            dt,
+            None,
             y0,
             args=(params, duty, voltage),
             saveat=diffrax.SaveAt(ts=ts),
-            stepsize_controller=controller,
+            stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
             max_steps=max_steps,
             throw=False,  # a run cut short by max_steps leaves inf rows; callers check
         ).ys
@@ -310,10 +340,13 @@ def simulate_powertrain(
     :func:`outputs`) are saved every ``dt_save`` seconds from 0 to the last multiple of
     ``dt_save`` not after ``t_end``; key ``"state"`` holds the saved states. The switching
     mode steps at ``dt`` (default ``1 / (20 f_st)``), which must divide ``dt_save``; the other
-    modes are adaptive (``rtol``, ``atol``), or take fixed Tsit5 steps of ``dt`` if given
-    (``"averaged"``, default motor, 4-12 V: ``dt = 1e-4`` keeps the speed within 1.5e-4 of a
-    tight adaptive solve through a spin-up, and a vmapped batch runs about 3.5x faster than
-    with adaptive steps; benchmarks/RESULTS.md). Raises ``ValueError`` for an unusable setup.
+    modes are adaptive (diffrax Tsit5 at ``rtol``, ``atol``; ``max_steps``), or, if ``dt`` is
+    given, take fixed classical RK4 steps of ``dt_save / ceil(dt_save / dt)`` (at most ``dt``)
+    in a ``lax.scan``. ``"averaged"``, default motor, 12 V, ``dt = 1e-4``: speeds within 3.4e-4
+    of a tight adaptive solve after the first 50 ms, and a vmapped batch about 15x faster than
+    with adaptive steps and 4-5x faster than with diffrax's fixed-step Tsit5 at the same step
+    and accuracy (benchmarks/RESULTS.md).
+    Raises ``ValueError`` for an unusable setup.
     Traceable in ``params``, ``duty``, ``supply_voltage`` and ``y0`` (jit, vmap, grad).
     """
     if mode not in MODES:
@@ -343,7 +376,6 @@ def simulate_powertrain(
         dt = float(dt)
         if not dt > 0:
             raise ValueError(f"dt must be positive, got {dt:g}")
-        max_steps = max(max_steps, int(t_end / dt) + 2)
     n_save = int(t_end / dt_save * (1.0 + 1e-12)) + 1
     y0 = initial_state(params) if y0 is None else y0
     # Python-float fields would be static under filter_jit: one compilation per value.
