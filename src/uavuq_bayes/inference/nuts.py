@@ -122,8 +122,11 @@ def laplace(model, model_kwargs: Mapping, key, chains: int, starts: int = LAPLAC
     from numpyro.infer.util import initialize_model
 
     k_init, k_start, k_points = jax.random.split(key, 3)
+    # validate_grad=False: numpyro would compile the gradient only to check it is finite at
+    # the median (7.7 s of the motor fit); BFGS below checks the value and compiles its own.
     info = initialize_model(k_init, model, model_kwargs=dict(model_kwargs),
-                            init_strategy=init_to_median(num_samples=15))  # fmt: skip
+                            init_strategy=init_to_median(num_samples=15),
+                            validate_grad=False)  # fmt: skip
     median, unravel = ravel_pytree(info.param_info.z)
     value_and_grad = jax.jit(jax.value_and_grad(lambda x: info.potential_fn(unravel(x))))
     points = np.asarray(median, dtype=float)[None]

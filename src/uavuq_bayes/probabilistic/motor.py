@@ -108,7 +108,9 @@ def _transient_plain(theta, duty, voltage, grid: _Grid) -> jax.Array:
         return y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4), None
 
     def period(y, _):
-        y = jax.lax.scan(rk4, y, None, length=grid.n_sub, unroll=grid.n_sub)[0]
+        # Not unrolled: unrolling the n_sub steps (as before 2026-12-15) doubled both the
+        # compile time (3.2 -> 6.4 s) and the run time (1.7 -> 3.6 ms) of the fit's gradient.
+        y = jax.lax.scan(rk4, y, None, length=grid.n_sub)[0]
         return y, y
 
     y0 = jnp.zeros(5, dtype=jnp.result_type(theta, float))
