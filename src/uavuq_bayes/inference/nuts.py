@@ -94,7 +94,8 @@ def prior_draws_flat(model, model_kwargs: Mapping, key, n: int) -> np.ndarray:
 
     One key at a time, not numpyro's batched call over the keys: that compiles a vmapped
     initialisation of the whole model (5.5 s of the battery fit), where single calls reuse
-    what the first initialisation compiled (0.1 s each). The draws are the same.
+    what the first initialisation compiled (0.1 s each). The draws are the same. Only the
+    value is checked finite: numpyro's gradient check compiled the gradient (4-5 s).
     """
     from jax.flatten_util import ravel_pytree
     from numpyro.infer import init_to_sample
@@ -103,7 +104,7 @@ def prior_draws_flat(model, model_kwargs: Mapping, key, n: int) -> np.ndarray:
     rows = []
     for k in jax.random.split(key, n):
         info = initialize_model(k, model, model_kwargs=dict(model_kwargs),
-                                init_strategy=init_to_sample)  # fmt: skip
+                                init_strategy=init_to_sample, validate_grad=False)  # fmt: skip
         rows.append(np.asarray(ravel_pytree(info.param_info.z)[0], dtype=float))
     return np.stack(rows)
 
