@@ -71,3 +71,30 @@ def test_ranks_count_draws_below_the_truth():
 def test_uniformity_refuses_bins_that_do_not_divide_the_ranks():
     with pytest.raises(InputError, match="equal bins"):
         sbc.uniformity(pd.DataFrame({"a": [0, 1, 2]}), n_ranks=9, bins=3)
+
+
+def _two_sites(y=None, z=None):
+    """Two observation sites, as the motor model has (speed and current)."""
+    mu = numpyro.sample("mu", dist.Normal(0.0, 2.0))
+    sigma = numpyro.sample("sigma", dist.LogNormal(0.0, 0.5))
+    numpyro.sample("y", dist.Normal(mu, sigma).expand([N]), obs=y)
+    numpyro.sample("z", dist.Normal(-mu, sigma).expand([N]), obs=z)
+
+
+def _two_sites_z_overcounted(y=None, z=None):
+    mu = numpyro.sample("mu", dist.Normal(0.0, 2.0))
+    sigma = numpyro.sample("sigma", dist.LogNormal(0.0, 0.5))
+    numpyro.sample("y", dist.Normal(mu, sigma).expand([N]), obs=y)
+    with numpyro.plate("copies", 6):
+        numpyro.sample("z", dist.Normal(-mu, sigma).expand([N]).to_event(1),
+                       obs=jnp.broadcast_to(z, (6, N)))  # fmt: skip
+
+
+def test_sbc_draws_and_fits_every_observed_site():
+    right = sbc.run(_two_sites, {}, ["y", "z"], ["mu", "sigma"], **RUN)
+    tests = right.uniformity(bins=5)
+    assert (tests["chi2_p"] > 0.01).all() and (tests["ks_p"] > 0.01).all(), tests
+    # The second site reaches the fit: counting it six times makes the posterior too narrow.
+    wrong = sbc.run(_two_sites, {}, ["y", "z"], ["mu", "sigma"],
+                    fit_model=_two_sites_z_overcounted, **RUN)  # fmt: skip
+    assert wrong.uniformity(bins=5).set_index("parameter").loc["mu", "chi2_p"] < 1e-3

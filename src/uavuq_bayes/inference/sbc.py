@@ -74,7 +74,7 @@ def uniformity(ranks_: pd.DataFrame, n_ranks: int, bins: int = 10, seed: int = 0
 def run(
     model: Callable,
     data: Mapping,
-    observed: str,
+    observed: str | Sequence[str],
     parameters: Sequence[str],
     *,
     replications: int = 100,
@@ -89,6 +89,8 @@ def run(
 ) -> SBCResult:
     """SBC of ``model(**data, **{observed: y})``: ``replications`` prior draws, one NUTS chain
     each (``warmup`` + ``draws``), ranks of ``parameters`` among ``n_ranks`` draws of it.
+    ``observed`` names the observation keyword, or several (all drawn from the prior
+    predictive together, e.g. speed and current of the motor model).
 
     ``nuts_options``: the problem's NUTS settings (``target_accept``, ``dense_mass``,
     ``forward_mode``, ``regularize_mass_matrix``, ``max_tree_depth``, ``laplace_start``,
@@ -109,13 +111,15 @@ def run(
         raise InputError(f"sbc: unknown NUTS option(s) {', '.join(sorted(unknown))}")
     if n_ranks > draws:
         raise InputError(f"sbc: n_ranks ({n_ranks}) exceeds the draws per fit ({draws})")
+    names = (observed,) if isinstance(observed, str) else tuple(observed)
     t_start = time.perf_counter()
     k_prior, k_init, k_fit = jax.random.split(jax.random.PRNGKey(seed), 3)
     prior = Predictive(model, num_samples=replications)(k_prior, **data)
+    ys = {name: prior[name] for name in names}  # (replication, ...) each
     fit_model = fit_model or model
     forward = bool(options.get("forward_mode", False))
     dense = bool(options.get("dense_mass", False))
-    kwargs0 = {**data, observed: prior[observed][0]}
+    kwargs0 = {**data, **{name: y[0] for name, y in ys.items()}}
     info = initialize_model(k_init, fit_model, model_kwargs=kwargs0,
                             init_strategy=init_to_median(num_samples=15), dynamic_args=True,
                             forward_mode_differentiation=forward)  # fmt: skip
@@ -123,7 +127,7 @@ def run(
     d = median.size
     if laplace_start:  # as nuts.fit: the best of `starts` BFGS runs, the same start points
         value_and_grad = jax.jit(jax.value_and_grad(
-            lambda x, y: info.potential_fn(**data, **{observed: y})(unravel(x))
+            lambda x, y: info.potential_fn(**data, **y)(unravel(x))
         ))  # fmt: skip
         points = np.asarray(median, dtype=float)[None]
         if starts > 1:
@@ -137,7 +141,7 @@ def run(
         identity = np.eye(d) if dense else np.ones(d)
         if not laplace_start:
             return np.asarray(median, dtype=float), identity
-        y = prior[observed][r]
+        y = {name: v[r] for name, v in ys.items()}
         found = nuts.laplace_from(lambda x: value_and_grad(x, y), points,
                                   jax.random.fold_in(k_init, 2 + r), 1)  # fmt: skip
         if found is None:
@@ -146,7 +150,7 @@ def run(
         return draw[0], cov if dense else np.diag(cov)
 
     def one(key, y, z0, inverse_mass):
-        kw = {**data, observed: y}
+        kw = {**data, **y}
         state = init_kernel(
             unravel(z0), warmup, inverse_mass_matrix=inverse_mass, dense_mass=dense,
             target_accept_prob=float(options.get("target_accept", 0.8)),
@@ -175,7 +179,7 @@ def run(
         z0, inverse_mass = (
             np.stack(a) for a in zip(*(start_of(int(r)) for r in index), strict=True)
         )
-        values, n_div = fits(keys, prior[observed][index], z0, inverse_mass)
+        values, n_div = fits(keys, {name: v[index] for name, v in ys.items()}, z0, inverse_mass)
         for j, r in enumerate(range(start, min(start + batch, replications))):
             chain = {p: np.asarray(values[p][j]) for p in parameters}
             rank_rows.append({p: ranks(chain[p][keep], float(prior[p][r])) for p in parameters})
