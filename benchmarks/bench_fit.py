@@ -5,6 +5,7 @@ default, chains in parallel on the host's cores — on the shipped data, and pri
 table. Targets on the 2-core machine: battery <= 60 s, motor <= 180 s.
 
     python benchmarks/bench_fit.py [--chains 4] [--warmup 1000] [--draws 1000] [battery motor]
+    python benchmarks/bench_fit.py motor-b     # the second shipped motor (recovery only)
 """
 
 from __future__ import annotations
@@ -15,22 +16,24 @@ import time
 from pathlib import Path
 
 DATA = Path(__file__).resolve().parents[1] / "data"
-FILES = {
-    "battery": ["battery_cc_2a.csv", "battery_cc_4a.csv", "battery_step.csv"],
-    "motor": None,  # motor "a": every data/motor_spinup_a_*.csv
+FITS = {  # name: (what `uavuq fit` calibrates, its data files)
+    "battery": ("battery", ["battery_cc_2a.csv", "battery_cc_4a.csv", "battery_step.csv"]),
+    "motor": ("motor", "motor_spinup_a_*.csv"),  # the timed fit: motor "a"
+    "motor-b": ("motor", "motor_spinup_b_*.csv"),  # the second shipped motor, for recovery
 }
 
 
 def data_files(component: str) -> list[Path]:
-    names = FILES[component]
-    if names is None:
-        return sorted(DATA.glob("motor_spinup_a_*.csv"))
+    names = FITS[component][1]
+    if isinstance(names, str):
+        return sorted(DATA.glob(names))
     return [DATA / n for n in names if (DATA / n).exists()]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("components", nargs="*", default=["battery", "motor"])
+    parser.add_argument("components", nargs="*", default=["battery", "motor"],
+                        choices=list(FITS))  # fmt: skip
     parser.add_argument("--chains", type=int, default=4)
     parser.add_argument("--warmup", type=int, default=1000)
     parser.add_argument("--draws", type=int, default=1000)
@@ -55,7 +58,7 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             start = time.perf_counter()
             idata, gate = calibrate(
-                component, paths, Path(tmp) / "post.nc", chains=args.chains,
+                FITS[component][0], paths, Path(tmp) / "post.nc", chains=args.chains,
                 warmup=args.warmup, draws=args.draws, progress=False,
             )  # fmt: skip
             wall = time.perf_counter() - start
@@ -68,7 +71,7 @@ def main() -> None:
                 recovery.append(
                     f"| {component} | {name} | {true:.6g} | [{lo:.6g}, {hi:.6g}] | {inside} |"
                 )
-        spec = problem(component, paths)
+        spec = problem(FITS[component][0], paths)
         if "tests" in spec.data:  # the motor design: every 5th settled sample held out
             held = np.asarray(spec.data["tests"].held_out)
             for name, observed in spec.observed.items():

@@ -430,8 +430,10 @@ def calibration_problem(paths: Sequence[Path]):
         # The posterior sd of log k_e is about 4e-4: numpyro's shrinkage of the warm-up
         # covariance towards 1e-3 I would set the step size (113-187 leapfrog steps per
         # iteration with it, 8 without; benchmarks/RESULTS.md).
-        # One BFGS start (the prior median): the motor's SBC has not been run, so no second
-        # mode is known, and each start costs seconds of the 180 s budget.
+        # One BFGS start (the prior median): the motor's SBC (100 fits from prior draws, each
+        # from its own single-start Laplace point) showed no sign of a mode that holds chains
+        # (as the battery's did): every rank histogram is consistent with uniform
+        # (benchmarks/RESULTS.md, "SBC of the motor fit").
         # Acceptance target 0.85: at numpyro's 0.8 seed 0 gave one divergent transition in
         # 4000 draws (in the bulk, z < 1.1: a leapfrog step too long for the stiff dq
         # dynamics); at 0.85 none, for 10.8-14.6 leapfrog steps per iteration against 6.9-13.6.
