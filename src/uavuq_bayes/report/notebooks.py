@@ -74,6 +74,10 @@ def execute(
             cwd=str(run_dir),
             progress_bar=False,
             execution_timeout=timeout,
+            # The kernel's own log (a warning that it talks over local TCP, and at shutdown an
+            # "ERROR | KeyboardInterrupt caught in kernel") said nothing about the notebook;
+            # errors in the notebook still raise, with their traceback.
+            extra_arguments=["--IPKernelApp.log_level=CRITICAL"],
         )
     return out_path
 
