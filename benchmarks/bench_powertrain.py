@@ -156,7 +156,8 @@ def batch(one, n: int, sharded: bool = True):
     start = time.perf_counter()
     speed = run(samples).block_until_ready()
     first = time.perf_counter() - start
-    return timed(lambda: run(samples).block_until_ready(), repeat=1), first, np.asarray(speed)
+    wall_cpu = timed(lambda: run(samples).block_until_ready(), repeat=1)
+    return wall_cpu, first, np.asarray(speed)[:n]  # without shard_rows' padding
 
 
 def main() -> None:
