@@ -30,10 +30,8 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=ROOT / "runs" / "sbc_battery.csv")
     args = parser.parse_args()
 
-    import numpy as np
-    from _common import machine, table
+    from _common import report_sbc
 
-    from uavuq_bayes import io
     from uavuq_bayes.inference import sbc
     from uavuq_bayes.probabilistic import battery
 
@@ -42,18 +40,7 @@ def main() -> None:
                      replications=args.replications, warmup=args.warmup, draws=args.draws,
                      seed=args.seed, nuts_options=problem.nuts_options, batch=args.batch,
                      log=print)  # fmt: skip
-    tests = result.uniformity()
-    frame = result.ranks.add_suffix("_rank").join(result.truth).join(result.ess.add_suffix("_ess"))
-    frame["divergences"] = result.divergences
-    io.atomic_write(args.out, lambda tmp: frame.to_csv(tmp, index=False), force=True)
-    print(f"\n{machine()}; {args.data.name}; {args.replications} replications x 1 chain x "
-          f"({args.warmup} warm-up + {args.draws} draws), ranks among {result.n_ranks} draws; "
-          f"{result.wall_s:.0f} s ({result.wall_s / args.replications:.2f} s per replication)")  # fmt: skip
-    print(f"min bulk ESS of a fit: {result.ess.min().min():.0f}; fits with divergences: "
-          f"{int(np.sum(result.divergences > 0))}\n")  # fmt: skip
-    print(table(["parameter", "chi2 (df 9)", "p", "KS D", "p", "histogram (10 bins)"],
-                [[r.parameter, f"{r.chi2:.1f}", f"{r.chi2_p:.3f}", f"{r.ks:.3f}", f"{r.ks_p:.3f}",
-                  r.histogram] for r in tests.itertuples()]))  # fmt: skip
+    report_sbc(result, args.out, args.data.name, args.warmup, args.draws)
 
 
 if __name__ == "__main__":

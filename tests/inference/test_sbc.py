@@ -42,6 +42,10 @@ def test_sbc_ranks_of_an_exact_fit_are_uniform(right):
     assert right.ranks.to_numpy().min() >= 0 and right.ranks.to_numpy().max() <= 19
     assert (tests["chi2_p"] > 0.01).all() and (tests["ks_p"] > 0.01).all(), tests
     assert right.ess.to_numpy().min() > 19  # the thinned draws are about independent
+    rows = right.per_replication()
+    assert list(rows.columns) == ["mu_rank", "sigma_rank", "mu", "sigma", "mu_ess", "sigma_ess",
+                                  "divergences"]  # fmt: skip
+    assert (rows["mu_rank"] == right.ranks["mu"]).all() and len(rows) == 80
 
 
 def test_sbc_from_laplace_starts_is_uniform_too():

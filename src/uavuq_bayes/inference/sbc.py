@@ -46,6 +46,13 @@ class SBCResult:
     def uniformity(self, bins: int = 10) -> pd.DataFrame:
         return uniformity(self.ranks, self.n_ranks, bins)
 
+    def per_replication(self) -> pd.DataFrame:
+        """One row per fit: ``<parameter>_rank``, the true ``<parameter>``,
+        ``<parameter>_ess`` and ``divergences``."""
+        frame = self.ranks.add_suffix("_rank").join(self.truth).join(self.ess.add_suffix("_ess"))
+        frame["divergences"] = self.divergences
+        return frame
+
 
 def ranks(draws: np.ndarray, truth: float) -> int:
     """How many of ``draws`` lie below ``truth`` (ties: half of them, rounded down)."""

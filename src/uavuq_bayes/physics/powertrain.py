@@ -31,7 +31,7 @@ Modes:
   Tsit5 (adaptive), or by fixed classical RK4 steps in a ``lax.scan`` when ``dt`` is given.
   Smooth in time but oscillating at the electrical frequency, with kinks at the trapezoid's
   corners: about 11 000 adaptive steps per simulated second for the default motor at 12 V,
-  so batches are best run at a fixed ``dt = 1e-4`` (diffrax's fixed-step Tsit5 took 4-5x as
+  so batches are best run at a fixed ``dt = 1e-4`` (diffrax's fixed-step Tsit5 took 3.9-4.9x as
   long for the same accuracy: its per-step bookkeeping outweighs the arithmetic).
 * ``"dq"``: also averaged over the electrical period, in the rotor frame
   (:func:`~uavuq_bayes.physics.motor.dq_derivatives`, positive-sequence ESC voltage): no
@@ -344,7 +344,7 @@ def simulate_powertrain(
     given, take fixed classical RK4 steps of ``dt_save / ceil(dt_save / dt)`` (at most ``dt``)
     in a ``lax.scan``. ``"averaged"``, default motor, 12 V, ``dt = 1e-4``: speeds within 3.4e-4
     of a tight adaptive solve after the first 50 ms, and a vmapped batch about 15x faster than
-    with adaptive steps and 4-5x faster than with diffrax's fixed-step Tsit5 at the same step
+    with adaptive steps and 3.9-4.9x faster than with diffrax's fixed-step Tsit5 at the same step
     and accuracy (benchmarks/RESULTS.md).
     Raises ``ValueError`` for an unusable setup.
     Traceable in ``params``, ``duty``, ``supply_voltage`` and ``y0`` (jit, vmap, grad).

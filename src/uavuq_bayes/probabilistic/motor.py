@@ -342,7 +342,8 @@ def spin_up_tests(
 
 # Compiled as a unit (inlined under an outer jit): numpyro runs the model eagerly to find
 # its sites and starting point, which op by op compiled hundreds of one-op kernels: its model
-# initialisation took 21.2 s (6.2 s the second time), now 12.5 s (0.09 s).
+# initialisation took 21.2 s without the jit, 12.5 s with it (measured before nuts.laplace
+# skipped numpyro's gradient check, which took it to 3.4 s).
 @eqx.filter_jit
 def tests_means(motor: mot.MotorParams, tests: SpinUpTests, propeller=None):
     """:func:`spin_up_means` of every test: ``(speed, current)``, each ``(test, sample)``."""
