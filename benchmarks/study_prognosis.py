@@ -35,7 +35,7 @@ import numpy as np
 
 def progpy_flight(mission, multipliers, seed: int):
     """A progpy flight of the shipped true cell through ``mission`` (power = plan x multipliers):
-    :func:`uavuq_bayes.datagen.progpy_flight`."""
+    :func:`uavuq_bayes.datagen.battery.progpy_flight`."""
     from uavuq_bayes import datagen as dg
 
     starts = np.asarray(mission.plan.times)

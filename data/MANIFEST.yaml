@@ -118,7 +118,7 @@ files:
     sha256: e2d641c209938e5fffdd312cc79a1d9bb0829744b9de646aa7d1988f1032e99f
   flight_survey.csv:
     kind: flight
-    generator: progpy.models.BatteryElectroChemEOD.simulate_to_threshold (uavuq_bayes.datagen.progpy_flight)
+    generator: progpy.models.BatteryElectroChemEOD.simulate_to_threshold (uavuq_bayes.datagen.battery.progpy_flight)
     versions:
       progpy: 1.9.0
       numpy: 2.4.6
@@ -178,7 +178,7 @@ files:
   motor_spinup_a_d030.csv:
     kind: motor
     motor: a
-    generator: uavuq_bayes.physics.powertrain.simulate_powertrain, mode switching (uavuq_bayes.datagen_motor)
+    generator: uavuq_bayes.physics.powertrain.simulate_powertrain, mode switching (uavuq_bayes.datagen.motor)
     versions:
       uavuq_bayes: 0.1.0
       jax: 0.10.2
@@ -215,7 +215,7 @@ files:
   motor_spinup_a_d050.csv:
     kind: motor
     motor: a
-    generator: uavuq_bayes.physics.powertrain.simulate_powertrain, mode switching (uavuq_bayes.datagen_motor)
+    generator: uavuq_bayes.physics.powertrain.simulate_powertrain, mode switching (uavuq_bayes.datagen.motor)
     versions:
       uavuq_bayes: 0.1.0
       jax: 0.10.2
@@ -252,7 +252,7 @@ files:
   motor_spinup_a_d070.csv:
     kind: motor
     motor: a
-    generator: uavuq_bayes.physics.powertrain.simulate_powertrain, mode switching (uavuq_bayes.datagen_motor)
+    generator: uavuq_bayes.physics.powertrain.simulate_powertrain, mode switching (uavuq_bayes.datagen.motor)
     versions:
       uavuq_bayes: 0.1.0
       jax: 0.10.2
@@ -289,7 +289,7 @@ files:
   motor_spinup_a_d090.csv:
     kind: motor
     motor: a
-    generator: uavuq_bayes.physics.powertrain.simulate_powertrain, mode switching (uavuq_bayes.datagen_motor)
+    generator: uavuq_bayes.physics.powertrain.simulate_powertrain, mode switching (uavuq_bayes.datagen.motor)
     versions:
       uavuq_bayes: 0.1.0
       jax: 0.10.2
@@ -326,7 +326,7 @@ files:
   motor_spinup_b_d025.csv:
     kind: motor
     motor: b
-    generator: uavuq_bayes.physics.powertrain.simulate_powertrain, mode switching (uavuq_bayes.datagen_motor)
+    generator: uavuq_bayes.physics.powertrain.simulate_powertrain, mode switching (uavuq_bayes.datagen.motor)
     versions:
       uavuq_bayes: 0.1.0
       jax: 0.10.2
@@ -363,7 +363,7 @@ files:
   motor_spinup_b_d050.csv:
     kind: motor
     motor: b
-    generator: uavuq_bayes.physics.powertrain.simulate_powertrain, mode switching (uavuq_bayes.datagen_motor)
+    generator: uavuq_bayes.physics.powertrain.simulate_powertrain, mode switching (uavuq_bayes.datagen.motor)
     versions:
       uavuq_bayes: 0.1.0
       jax: 0.10.2
@@ -400,7 +400,7 @@ files:
   motor_spinup_b_d075.csv:
     kind: motor
     motor: b
-    generator: uavuq_bayes.physics.powertrain.simulate_powertrain, mode switching (uavuq_bayes.datagen_motor)
+    generator: uavuq_bayes.physics.powertrain.simulate_powertrain, mode switching (uavuq_bayes.datagen.motor)
     versions:
       uavuq_bayes: 0.1.0
       jax: 0.10.2
@@ -437,7 +437,7 @@ files:
   motor_spinup_b_d100.csv:
     kind: motor
     motor: b
-    generator: uavuq_bayes.physics.powertrain.simulate_powertrain, mode switching (uavuq_bayes.datagen_motor)
+    generator: uavuq_bayes.physics.powertrain.simulate_powertrain, mode switching (uavuq_bayes.datagen.motor)
     versions:
       uavuq_bayes: 0.1.0
       jax: 0.10.2

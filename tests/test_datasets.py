@@ -92,7 +92,7 @@ def test_the_shipped_flight_regenerates_identically_and_ends_at_its_true_eod():
     """data/flight_survey.csv: progpy's flight of the true cell through the survey mission."""
     from uavuq_bayes import datagen
 
-    (item,) = datagen.flight_files()
+    (item,) = datagen.flight_files(DATA)
     path = DATA / item.name
     assert item.frame.to_csv(index=False, float_format="%.6f") == path.read_text()
     entry = datasets.manifest_entry(path)

@@ -10,7 +10,8 @@ import pandas as pd
 import pytest
 from numpyro.infer import MCMC, NUTS, Predictive, init_to_median
 
-from uavuq_bayes import datagen, datagen_motor, datasets
+from uavuq_bayes import datagen, datasets
+from uavuq_bayes.datagen import motor as datagen_motor
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.physics import motor as mot
 from uavuq_bayes.physics import powertrain as pt

@@ -8,7 +8,7 @@ Generative story, top to bottom in :func:`motor_model`:
    ``"dq"`` model of the powertrain (:func:`~uavuq_bayes.physics.motor.dq_derivatives`, the
    ESC's positive-sequence voltage, load ``C_q omega^2``) gives the mean speed and the mean DC
    supply current ``P_in / V`` over every sample period (:func:`spin_up_means`), which is what
-   an averaging acquisition records (:mod:`uavuq_bayes.datagen_motor`).
+   an averaging acquisition records (:mod:`uavuq_bayes.datagen.motor`).
 3. Observations ``speed_rad_s`` and ``current_a``: those means plus sensor noise.
 
 One likelihood covers all tests of one motor; samples outside ``tests.fit`` (the held-out

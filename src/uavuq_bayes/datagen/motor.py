@@ -27,6 +27,7 @@ import importlib.metadata
 
 import numpy as np
 
+from uavuq_bayes.datagen.common import Generated
 from uavuq_bayes.physics.esc import ESCParams
 from uavuq_bayes.physics.motor import MotorParams
 from uavuq_bayes.physics.propeller import PropellerParams
@@ -116,7 +117,7 @@ def manifest_entry(spec: SpinUpSet, duty: float, seed: int) -> dict:
         "kind": "motor",
         "motor": spec.name,
         "generator": "uavuq_bayes.physics.powertrain.simulate_powertrain, mode switching "
-        "(uavuq_bayes.datagen_motor)",
+        "(uavuq_bayes.datagen.motor)",
         "versions": {n: importlib.metadata.version(n) for n in ("uavuq_bayes", "jax", "numpy")},
         "integration": {
             "method": "Heun (RK2), ESC square waves averaged exactly over each step",
@@ -149,9 +150,7 @@ def manifest_entry(spec: SpinUpSet, duty: float, seed: int) -> dict:
 
 
 def spin_up_files() -> list:
-    """Every test of :data:`SETS` as :class:`uavuq_bayes.datagen.Generated` items."""
-    from uavuq_bayes.datagen import Generated
-
+    """Every test of :data:`SETS` as :class:`~uavuq_bayes.datagen.common.Generated` items."""
     return [
         Generated(
             spec.file_name(duty),

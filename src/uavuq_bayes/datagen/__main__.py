@@ -1,0 +1,3 @@
+from uavuq_bayes.datagen import main
+
+main()
