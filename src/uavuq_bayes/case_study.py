@@ -1,9 +1,10 @@
-"""The paper's case study (Section 4, Figures 4-8) as the workflow step ``paper_figures``.
+"""The paper's case study (Section 4, Figures 4-8): one function per figure.
 
-It writes ``figures/fig4a_...png`` .. ``fig8_...png`` and ``summary.json``, the numbers behind
-each figure. Settings and their defaults (the paper's numbers) are :data:`FIGURE_DEFAULTS`;
-``workflows/paper_case_study.yaml`` spells them out. The sensitivity study that follows it in
-that workflow is :mod:`uavuq_bayes.sensitivity_study`.
+``figureN(settings, key, save)`` draws the figure through ``save`` and returns the numbers
+behind it. The workflow step ``paper_figures`` (:mod:`uavuq_bayes.steps.paper_figures`, whose
+settings hold the paper's numbers; ``workflows/paper_case_study.yaml`` spells them out) writes
+them as ``figures/fig4a_...png`` .. ``fig8_...png`` and ``summary.json``. The sensitivity study
+that follows it in that workflow is :mod:`uavuq_bayes.sensitivity_study`.
 
 Figure 4's initial spread: the paper's ``V0 ~ N(4.6, 0.316)`` lies above the voltage of the
 18650 cell at full charge (4.19 V), and even its relative spread (7 %) would need states of
@@ -26,69 +27,17 @@ import numpyro.distributions as dist
 import scipy.stats
 
 from uavuq_bayes import inputs
-from uavuq_bayes.errors import InputError
 from uavuq_bayes.physics import battery as bat
 from uavuq_bayes.physics import esc
 from uavuq_bayes.physics import motor as mot
 from uavuq_bayes.report import figures_esc
 from uavuq_bayes.uncertainty import distributions, propagation, taxonomy
-from uavuq_bayes.workflow import StepContext, register_step
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 HEALTHY, DEGRADED = "C0", "C1"  # the paper's blue and dashed orange
 RPM = 60.0 / (2.0 * math.pi)  # rad/s -> rev/min
-
-# Figure 4's stochastic battery, shared with the variance-by-category study of its voltage.
-EQ2_CASE = {
-    "dt": 0.1,  # s
-    "t_end": 100.0,  # s
-    "power_w": 8.0,
-    "sigma2_q_sp": 10.0,  # C^2/s
-    "sigma2_q_bp": 10.0,  # C^2/s
-    "soc_0_loc": 0.95,
-    "soc_0_scale": 0.05,
-}
-
-FIGURE_DEFAULTS = {
-    "fig4": {  # Section 4.1: Eq. (2) at constant power
-        "n_samples": 1000,
-        **EQ2_CASE,
-        "kde_bandwidth": 0.125,  # scipy bw_method: kernel sd / sample sd
-        "paths_shown": 50,
-        "chunk_size": 10_000,
-    },
-    "fig5": {  # Section 4.2: PWM with a degraded carrier, f* = 0.95 f
-        "f": 1.0,  # Hz
-        "f_st": 20.0,  # Hz
-        "f_ratio": 0.95,
-        "voltage": 4.0,  # V, one cell
-        "duty": 0.9,  # modulation index
-        "t_end": 2.0,  # s
-        "n_points": 20_001,  # plotting grid
-        # Eq. (3) paths whose mean reaches f* at the horizon.
-        "degradation_horizon_s": 360_000.0,  # 100 h of operation
-        "degradation_dt": 3600.0,  # s
-        "sigma_eta": taxonomy.SIGMA_ETA,
-        "degradation_paths": 20,
-    },
-    "fig6": {  # Section 4.2: SM(2,3) = 0
-        "f": 1.0,
-        "f_st": 20.0,
-        "voltage": 4.0,
-        "duty": 0.9,
-        "t_end": 2.0,
-        "n_points": 20_001,
-        "failed_element": [2, 3],  # 1-based (row, column) of Eq. (1)
-        "failure_rate_per_h": 1e-5,  # per switch, exponential law
-        "mission_h": 1000.0,  # operating hours
-        "failure_samples": 100_000,
-    },
-    "fig7": {"n_samples": 10_000, "corr_lnB_lnJ": 0.0},  # Section 4.3, registry B and J
-    "fig8": {"n_samples": 30, "omega_n_rpm": 675.0, "t_end": 2.0, "n_points": 401},
-}
-
 
 # A figure is written by save(name, writer): writer(tmp_path) draws it; its result is returned.
 Save = Callable[[str, Callable[[Path], Any]], Any]
@@ -104,66 +53,17 @@ def png_writer(fig) -> Callable[[Path], None]:
     return write
 
 
-def figure_saver(ctx: StepContext) -> Save:
-    """``save`` writing ``figures/<name>.png`` atomically through the step's context."""
+def figure_saver(write: Callable[[str, Callable[[Path], None]], Any]) -> Save:
+    """``save`` writing ``figures/<name>.png`` with ``write(relative_path, writer)`` (a
+    workflow step's :meth:`~uavuq_bayes.workflow.StepContext.write`), returning what the
+    figure's writer returned."""
 
     def save(name: str, writer: Callable[[Path], Any]):
         result = []
-        ctx.write(f"figures/{name}.png", lambda tmp: result.append(writer(tmp)))
+        write(f"figures/{name}.png", lambda tmp: result.append(writer(tmp)))
         return result[0]
 
     return save
-
-
-# --------------------------------------------------------------------------- checks
-
-
-def check_numbers(settings: Mapping, where: str) -> None:
-    """Every numeric setting must be a finite number; counts and scales positive."""
-    for group, values in settings.items():
-        for key, value in values.items():
-            here = f"{where}.{group}.{key}"
-            if isinstance(value, list):
-                continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise InputError(f"{here}: expected a number, got {value!r}")
-            if not math.isfinite(value):
-                raise InputError(f"{here}: must be finite")
-            if key.startswith("corr"):
-                if not -1.0 < value < 1.0:
-                    raise InputError(f"{here}: a correlation must lie in (-1, 1), got {value:g}")
-            elif not value > 0:
-                raise InputError(f"{here}: must be positive, got {value:g}")
-        for key in ("n_samples", "n_base", "paths_shown", "chunk_size", "n_points",
-                    "degradation_paths", "failure_samples"):  # fmt: skip
-            if key in values and not isinstance(values[key], int):
-                raise InputError(f"{where}.{group}.{key}: must be an integer")
-
-
-def check_steps(s: Mapping, where: str, t_end: str, dt: str) -> None:
-    """The horizon ``s[t_end]`` must be a whole number of steps ``s[dt]``."""
-    try:
-        distributions.fixed_steps(s[t_end], s[dt])
-    except InputError as err:
-        raise InputError(f"{where}.{t_end}: {err}") from None
-
-
-def check_figures(settings: Mapping, where: str) -> None:
-    check_numbers(settings, where)
-    check_steps(settings["fig4"], f"{where}.fig4", "t_end", "dt")
-    check_steps(settings["fig5"], f"{where}.fig5", "degradation_horizon_s", "degradation_dt")
-    element = settings["fig6"]["failed_element"]
-    if (
-        not isinstance(element, list)
-        or len(element) != 2
-        or not all(isinstance(e, int) and 1 <= e <= 3 for e in element)
-    ):
-        raise InputError(f"{where}.fig6.failed_element: expected [row, column] in 1..3")
-    row, col = element
-    if esc.HEALTHY_SWITCH_MATRIX[row - 1][col - 1] == 0:
-        raise InputError(f"{where}.fig6.failed_element: SM({row},{col}) is 0, no switch to fail")
-    if not settings["fig5"]["f_ratio"] <= 1.0:
-        raise InputError(f"{where}.fig5.f_ratio: a degraded frequency is lower, need <= 1")
 
 
 # --------------------------------------------------------------------------- figure 4
@@ -469,29 +369,3 @@ def figure8(s: Mapping, key: jax.Array, save: Save, corr: float):
     }
     save("fig8_spin_up", png_writer(fig))
     return summary
-
-
-def paper_figures(ctx: StepContext, settings: Mapping) -> dict:
-    """Workflow step: Figures 4-8 and ``summary.json``."""
-    names = ("fig4", "fig5", "fig6", "fig7", "fig8")
-    keys = dict(zip(names, jax.random.split(jax.random.key(ctx.seed), len(names)), strict=True))
-    save = figure_saver(ctx)
-    summary = {"seed": ctx.seed}
-    for name, make in (("fig4", figure4), ("fig5", figure5), ("fig6", figure6), ("fig7", figure7)):
-        ctx.log(f"{name} ...")
-        summary[name] = make(settings[name], keys[name], save)
-    ctx.log("fig8 ...")
-    summary["fig8"] = figure8(
-        settings["fig8"], keys["fig8"], save, settings["fig7"]["corr_lnB_lnJ"]
-    )
-    ctx.write_json("summary.json", summary)
-    return summary
-
-
-register_step(
-    "paper_figures",
-    paper_figures,
-    allowed_keys=FIGURE_DEFAULTS,
-    defaults=FIGURE_DEFAULTS,
-    check=check_figures,
-)

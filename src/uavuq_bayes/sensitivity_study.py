@@ -1,13 +1,13 @@
-"""The global sensitivity analysis the paper leaves to future work (Sections 3.2 and 5), as
-the workflow step ``sensitivity``.
+"""The global sensitivity analysis the paper leaves to future work (Sections 3.2 and 5): the
+models and plots of the workflow step ``sensitivity`` (:mod:`uavuq_bayes.steps.sensitivity`).
 
 Sobol' first- and total-order indices (SALib) of the end-of-discharge time and of the steady
 motor speed with respect to the registry's uncertain inputs, each drawn from its registry
 prior; and the variance of two forecasts split by uncertainty category (grouped Sobol'
 indices, one group per category of Figure 1): the EOD time (model parameters, initial
 condition, operational load, numerical error) and Figure 4's voltage at ``t_end`` (initial
-condition against the Eq. (2) model-abstraction noise). Writes ``sensitivity.json`` and
-``figures/sobol_*.png``, ``figures/variance_by_category_*.png``.
+condition against the Eq. (2) model-abstraction noise). The step writes ``sensitivity.json``
+and ``figures/sobol_*.png``, ``figures/variance_by_category_*.png``.
 """
 
 from __future__ import annotations
@@ -23,72 +23,15 @@ import numpy as np
 import numpyro.distributions as dist
 
 from uavuq_bayes import inputs, solve
-from uavuq_bayes.case_study import (
-    DEGRADED,
-    EQ2_CASE,
-    HEALTHY,
-    check_numbers,
-    check_steps,
-    figure_saver,
-    png_writer,
-    soc_0_distribution,
-)
-from uavuq_bayes.errors import InputError
+from uavuq_bayes.case_study import DEGRADED, HEALTHY, png_writer, soc_0_distribution
 from uavuq_bayes.physics import battery as bat
 from uavuq_bayes.physics import powertrain as pt
-from uavuq_bayes.uncertainty import distributions, propagation, sensitivity, taxonomy
-from uavuq_bayes.workflow import StepContext, register_step
+from uavuq_bayes.uncertainty import distributions, propagation
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-SENSITIVITY_DEFAULTS = {
-    "eod": {
-        "n_base": 256,
-        "power_w": 8.0,
-        "inputs": ["q_mobile", "R_o", "soc_0", "load_multiplier"],
-        "rtol": 1e-6,
-    },
-    "speed": {
-        "n_base": 128,
-        "supply_voltage_v": 12.0,
-        "duty": 0.8,
-        "t_end": 1.0,  # s, spin-up from rest
-        "average_s": 0.2,  # s, the steady speed is the mean over the last average_s
-        "inputs": ["B", "J", "R_s", "L_M", "k_e", "C_q_multiplier"],
-        "chunk_size": 256,
-    },
-    "by_category": {
-        "n_base": 256,
-        "eod_inputs": ["q_mobile", "R_o", "soc_0", "load_multiplier", "solver_error"],
-    },
-    # Figure 4's V(t_end): initial condition against the Eq. (2) noise.
-    "voltage_by_category": {"n_base": 256, **EQ2_CASE, "chunk_size": 10_000},
-}
-
-
-def check_sensitivity(settings: Mapping, where: str) -> None:
-    check_numbers(settings, where)
-    check_steps(settings["voltage_by_category"], f"{where}.voltage_by_category", "t_end", "dt")
-    for group, key in (("eod", "inputs"), ("speed", "inputs"), ("by_category", "eod_inputs")):
-        names = settings[group][key]
-        for name in names:
-            if name not in taxonomy.REGISTRY:
-                raise InputError(
-                    f"{where}.{group}.{key}: {name!r} is not a registered uncertain quantity"
-                )
-    for name in settings["eod"]["inputs"] + settings["by_category"]["eod_inputs"]:
-        if name not in EOD_INPUTS:
-            raise InputError(
-                f"{where}: {name!r} is not an input of the EOD model ({', '.join(EOD_INPUTS)})"
-            )
-    for name in settings["speed"]["inputs"]:
-        if name not in SPEED_INPUTS:
-            raise InputError(
-                f"{where}.speed.inputs: {name!r} is not an input of the speed model ({', '.join(SPEED_INPUTS)})"
-            )
-
-
+# The registry's quantities each model takes as an input.
 EOD_INPUTS = ("q_mobile", "R_o", "soc_0", "load_multiplier", "solver_error")
 SPEED_INPUTS = ("B", "J", "R_s", "L_M", "k_e", "C_q_multiplier")
 
@@ -180,7 +123,7 @@ def voltage_model(s: Mapping):
     return fn, {"soc_0": soc_0, "noise_path": dist.Uniform(0.0, 1.0)}
 
 
-def _indices_json(ds) -> dict:
+def indices_json(ds) -> dict:
     dim = [d for d in ds.dims if d != "output"][0]
     return {
         str(out): {
@@ -194,7 +137,7 @@ def _indices_json(ds) -> dict:
     } | {"n_evaluations": int(ds.attrs["n_evaluations"])}
 
 
-def _bar_png(ds, title: str):
+def bar_png(ds, title: str):
     """S1 and ST with their confidence half-widths as bars, for the first output of ``ds``."""
     dim = [d for d in ds.dims if d != "output"][0]
     labels = [str(v) for v in ds[dim].values]
@@ -212,56 +155,3 @@ def _bar_png(ds, title: str):
     ax.set(ylabel="Sobol' index", title=title, ylim=(low, high + 0.05))
     ax.legend()
     return png_writer(fig)
-
-
-def sensitivity_study(ctx: StepContext, settings: Mapping) -> dict:
-    """Workflow step: Sobol' indices of EOD time and steady speed; variance by category."""
-    s_eod, s_speed, s_cat = settings["eod"], settings["speed"], settings["by_category"]
-    s_volt = settings["voltage_by_category"]
-    seeds = [int(seed) for seed in np.random.SeedSequence(ctx.seed).generate_state(4)]
-    priors = {name: taxonomy.get(name).prior() for name in taxonomy.REGISTRY}
-    save = figure_saver(ctx)
-    result = {}
-
-    ctx.log("Sobol' indices of the EOD time ...")
-    eod = eod_model(s_eod["power_w"], s_eod["rtol"])
-    inputs_ = {name: priors[name] for name in s_eod["inputs"]}
-    ds = sensitivity.sobol_indices(eod, inputs_, n_base=s_eod["n_base"], seed=seeds[0])
-    result["eod_time"] = _indices_json(ds)
-    save("sobol_eod_time", _bar_png(ds, f"EOD time at {s_eod['power_w']:g} W"))
-
-    ctx.log("Sobol' indices of the steady motor speed ...")
-    speed, drift = speed_model(s_speed)
-    inputs_ = {name: priors[name] for name in s_speed["inputs"]}
-    ds = sensitivity.sobol_indices(speed, inputs_, n_base=s_speed["n_base"], seed=seeds[1])
-    result["steady_speed"] = _indices_json(ds) | {"max_relative_change_last_windows": drift[-1]}
-    title = f"Steady motor speed at {s_speed['supply_voltage_v']:g} V, duty {s_speed['duty']:g}"
-    save("sobol_steady_speed", _bar_png(ds, title))
-
-    ctx.log("variance by uncertainty category ...")
-    inputs_ = {name: priors[name] for name in s_cat["eod_inputs"]}
-    ds = sensitivity.variance_by_category(eod, inputs_, n_base=s_cat["n_base"], seed=seeds[2])
-    result["eod_time_by_category"] = _indices_json(ds)
-    save("variance_by_category_eod_time", _bar_png(ds, "EOD time: variance by category"))
-    voltage, inputs_ = voltage_model(s_volt)
-    ds = sensitivity.variance_by_category(
-        voltage, inputs_, categories={"noise_path": taxonomy.Category.MODEL_ABSTRACTION},
-        n_base=s_volt["n_base"], seed=seeds[3],
-    )  # fmt: skip
-    result["voltage_by_category"] = _indices_json(ds) | {
-        "t_s": s_volt["t_end"],
-        "power_w": s_volt["power_w"],
-    }
-    title = f"Figure 4's voltage at t = {s_volt['t_end']:g} s: variance by category"
-    save("variance_by_category_voltage", _bar_png(ds, title))
-    ctx.write_json("sensitivity.json", result)
-    return result
-
-
-register_step(
-    "sensitivity",
-    sensitivity_study,
-    allowed_keys=SENSITIVITY_DEFAULTS,
-    defaults=SENSITIVITY_DEFAULTS,
-    check=check_sensitivity,
-)

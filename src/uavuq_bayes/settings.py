@@ -5,16 +5,20 @@ Workflows, their steps' settings, fault campaigns and parameter files are each a
 string or a boolean is not a number), bounds are ``Field`` constraints. :func:`validate` turns
 the first validation error into the package's one-line bad-input message, naming the file and
 the key path (``steps[1].warmup``), so the CLI exits 2 with that line and writes nothing.
+Numbers must be finite (a NaN or an infinity in a settings file is refused).
+
+A field holding an input file is :data:`InputFile`: the path is resolved against the folder
+given as ``validate(..., base=folder)`` (the workflow file's) and must name an existing file.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Annotated, Any, TypeVar
 
 import yaml
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import AfterValidator, BaseModel, ConfigDict, ValidationError, ValidationInfo
 
 from uavuq_bayes.errors import InputError
 
@@ -24,7 +28,19 @@ M = TypeVar("M", bound=BaseModel)
 class Settings(BaseModel):
     """Base of every user-facing settings model: strict, closed, immutable."""
 
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
+
+
+def _existing_file(value: str, info: ValidationInfo) -> str:
+    base = Path((info.context or {}).get("base", "."))
+    path = Path(value) if Path(value).is_absolute() else base / value
+    if not path.is_file():
+        raise ValueError(f"input file {value!r} not found")
+    return str(path.resolve())
+
+
+InputFile = Annotated[str, AfterValidator(_existing_file)]
+"""A path to an existing file, relative to the settings file's folder; validated to absolute."""
 
 
 def key_path(loc: tuple) -> str:
@@ -66,17 +82,20 @@ def _model_in(annotation) -> type[BaseModel] | None:
     return None
 
 
-def message(err: ValidationError, model: type[BaseModel], source: str) -> str:
-    """One line for the first error of ``err``: the source, the key path and what is wrong."""
+def message(err: ValidationError, model: type[BaseModel], source: str, at: tuple = ()) -> str:
+    """One line for the first error of ``err``: the source, the key path (below ``at``, where
+    the validated mapping sits in its file) and what is wrong."""
     first = err.errors(include_url=False)[0]
     loc = tuple(first["loc"])
-    where = f"{source}: {key_path(loc)}" if loc else source
+    where = f"{source}: {key_path(at + loc)}" if at + loc else source
     if first["type"] == "extra_forbidden":
         allowed = _allowed_keys(model, loc)
         known = f" (allowed: {', '.join(allowed)})" if allowed else ""
-        return f"{source}: unknown key {key_path(loc)!r}{known}"
+        return f"{source}: unknown key {key_path(at + loc)!r}{known}"
     if first["type"] == "missing":
         return f"{where}: required but not given"
+    if first["type"] == "value_error":  # our own validators' messages name what they got
+        return f"{where}: {first['ctx']['error']}"
     text = first["msg"]
     given = first.get("input")
     if not isinstance(given, Mapping | list):
@@ -84,17 +103,22 @@ def message(err: ValidationError, model: type[BaseModel], source: str) -> str:
     return f"{where}: {text[0].lower()}{text[1:]}"
 
 
-def validate(model: type[M], content: Any, source: str) -> M:
+def validate(
+    model: type[M], content: Any, source: str, *, at: tuple = (), base: str | Path | None = None
+) -> M:
     """``model`` from ``content`` (a mapping read from YAML); :class:`InputError` naming the
-    source and key on the first problem."""
+    source and key on the first problem. ``at``: the key path of ``content`` in its file;
+    ``base``: the folder relative :data:`InputFile` paths start from."""
     if content is None:
         content = {}
     if not isinstance(content, Mapping):
-        raise InputError(f"{source}: expected a mapping of settings, got {type(content).__name__}")
+        where = f"{source}: {key_path(at)}" if at else source
+        raise InputError(f"{where}: expected a mapping of settings, got {type(content).__name__}")
+    context = {"base": Path(base) if base is not None else Path.cwd()}
     try:
-        return model.model_validate(dict(content))
+        return model.model_validate(dict(content), context=context)
     except ValidationError as err:
-        raise InputError(message(err, model, source)) from None
+        raise InputError(message(err, model, source, at)) from None
 
 
 def read_yaml(path: str | Path, what: str = "settings file") -> dict:

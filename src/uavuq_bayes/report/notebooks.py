@@ -156,20 +156,3 @@ def build_report(
     )
     body, _ = exporter.from_notebook_node(merged)
     return io.atomic_write(run_dir / REPORT_NAME, lambda tmp: tmp.write_text(body), force=True)
-
-
-def _report_step(ctx, settings) -> dict:
-    """Workflow step ``report``: execute the notebooks on the run so far, write report.html."""
-    path = build_report(ctx.out_dir, log=ctx.log)
-    ctx.outputs.append(path.name)
-    ctx.outputs.extend(f"notebooks/{nb.name}.ipynb" for nb in applicable(ctx.out_dir))
-    return {"report": path.name}
-
-
-def _register() -> None:
-    from uavuq_bayes.workflow import register_step
-
-    register_step("report", _report_step, allowed_keys=())
-
-
-_register()

@@ -15,22 +15,70 @@ far, scored by :func:`~uavuq_bayes.health.prognosis.assess_forecasts` into ``pro
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from pathlib import Path
+from typing import Annotated
 
-from uavuq_bayes.errors import InputError
+from pydantic import Field, ValidationInfo, field_validator, model_validator
 
+from uavuq_bayes.settings import InputFile
+from uavuq_bayes.workflow import ReadsPosteriors, StepContext, StepKind
 
-def _posterior_path(ctx, settings: Mapping) -> Path:
-    if settings.get("posterior"):
-        return Path(settings["posterior"])
-    result = ctx.results.get(settings["from_step"])
-    if not isinstance(result, Mapping) or "posterior" not in result:
-        raise InputError(f"step {ctx.step_id}: step {settings['from_step']!r} gave no posterior")
-    return ctx.path(result["posterior"])
+Fraction = Annotated[float, Field(gt=0, lt=1)]
 
 
-def _forecast_step(ctx, settings: Mapping) -> dict:
+def true_eod(flight: str, given: float | None) -> float:
+    """The flight's true EOD (s): ``given``, else its MANIFEST entry's ``eod_true_s``."""
+    from uavuq_bayes import datasets
+
+    if given is not None:
+        return given
+    entry = datasets.manifest_entry(flight) or {}
+    if "eod_true_s" not in entry:
+        raise ValueError(
+            f"{flight}: no eod_true_s given and none in its MANIFEST entry; the prognostic "
+            "assessment needs the true end of discharge"
+        )
+    value = entry["eod_true_s"]
+    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+        raise ValueError(f"{flight}: MANIFEST eod_true_s must be a positive number, got {value!r}")
+    return float(value)
+
+
+class ForecastSettings(ReadsPosteriors):
+    """The posterior (``posterior`` file or ``from_step``), the mission ``profile``, the
+    number of forecast ``samples``; ``flight`` (with ``eod_true_s`` or a MANIFEST entry) and
+    ``t_pred_fractions`` for the prognostic assessment."""
+
+    posterior: InputFile | None = None
+    from_step: str | None = None
+    profile: InputFile
+    samples: int = Field(2000, ge=1)
+    eod_true_s: float | None = Field(None, gt=0)
+    flight: InputFile | None = None
+    t_pred_fractions: list[Fraction] = Field([0.25, 0.5, 0.75, 0.9], min_length=1)
+
+    @field_validator("flight")
+    @classmethod
+    def _truth_known(cls, flight: str | None, info: ValidationInfo) -> str | None:
+        if flight is not None and "eod_true_s" in info.data:
+            true_eod(flight, info.data["eod_true_s"])
+        return flight
+
+    @field_validator("t_pred_fractions")
+    @classmethod
+    def _increasing(cls, fractions: list[float]) -> list[float]:
+        if sorted(fractions) != fractions:
+            raise ValueError(f"must increase, got {fractions!r}")
+        return fractions
+
+    @model_validator(mode="after")
+    def _one_posterior(self):
+        if (self.posterior is None) == (self.from_step is None):
+            raise ValueError("give posterior (a file) or from_step (a fit step's id), not both")
+        return self
+
+
+def run(ctx: StepContext, settings: ForecastSettings) -> dict:
     import jax
     import pandas as pd
 
@@ -38,14 +86,16 @@ def _forecast_step(ctx, settings: Mapping) -> dict:
     from uavuq_bayes.load_models import read_mission
     from uavuq_bayes.report.figures_prognosis import plot_forecast_fan
 
-    posterior = _posterior_path(ctx, settings)
+    posterior = (
+        Path(settings.posterior) if settings.posterior else ctx.posterior(settings.from_step)
+    )
     fitted, cell = prognosis.read_posterior(posterior)
-    mission = read_mission(settings["profile"])
+    mission = read_mission(settings.profile)
     k_draws, k_forecast, k_variance = jax.random.split(jax.random.key(ctx.seed % 2**31), 3)
-    draws = prognosis.posterior_draws(fitted, settings["samples"], k_draws, source=str(posterior))
-    ctx.log(f"forecasting {settings['samples']} samples on {Path(settings['profile']).name}")
+    draws = prognosis.posterior_draws(fitted, settings.samples, k_draws, source=str(posterior))
+    ctx.log(f"forecasting {settings.samples} samples on {Path(settings.profile).name}")
     ds = prognosis.forecast_eod(cell, mission, draws, k_forecast)
-    ds.attrs.update(posterior=str(posterior), profile=str(settings["profile"]), seed=ctx.seed)
+    ds.attrs.update(posterior=str(posterior), profile=str(settings.profile), seed=ctx.seed)
     prognosis.write_forecast(ds, ctx.path("forecast.nc"), ctx.force)
     ctx.outputs += ["forecast.nc", "forecast.csv"]
     ctx.log("variance by uncertainty category")
@@ -63,54 +113,38 @@ def _forecast_step(ctx, settings: Mapping) -> dict:
         "eod_q95_s": rows["eod_s"]["q95"],
         "p_complete": ds.attrs["p_complete"],
     }
-    if settings.get("flight"):
+    if settings.flight:
         result.update(
             _assess(ctx, settings, cell, mission, draws, jax.random.fold_in(k_forecast, 1))
         )
     return result
 
 
-def _eod_true(settings: Mapping, where: str) -> float:
-    from uavuq_bayes import datasets
-
-    value, source = settings.get("eod_true_s"), f"{where}.eod_true_s"
-    if value is None:
-        entry = datasets.manifest_entry(settings["flight"]) or {}
-        if "eod_true_s" not in entry:
-            raise InputError(
-                f"{where}.flight: {settings['flight']}: no eod_true_s given and none in its "
-                "MANIFEST entry; the prognostic assessment needs the true end of discharge"
-            )
-        value, source = entry["eod_true_s"], f"{settings['flight']}: MANIFEST eod_true_s"
-    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-        raise InputError(f"{source}: must be a positive number of seconds, got {value!r}")
-    return float(value)
-
-
-def _assess(ctx, settings, cell, mission, draws, key) -> dict:
+def _assess(ctx: StepContext, settings: ForecastSettings, cell, mission, draws, key) -> dict:
     import pandas as pd
 
+    from uavuq_bayes.errors import InputError
     from uavuq_bayes.health import prognosis
     from uavuq_bayes.health.state_estimation import read_flight
     from uavuq_bayes.report.figures_prognosis import plot_alpha_lambda
 
-    flight = read_flight(settings["flight"])
-    eod_true = _eod_true(settings, f"step {ctx.step_id}")
+    flight = read_flight(settings.flight)
+    eod_true = true_eod(settings.flight, settings.eod_true_s)
     end = float(flight.time_s[-1])
-    t_preds = [0.0] + [float(round(f * eod_true)) for f in settings["t_pred_fractions"]]
+    t_preds = [0.0] + [float(round(f * eod_true)) for f in settings.t_pred_fractions]
     if t_preds[-1] > end:
         raise InputError(
             f"step {ctx.step_id}.t_pred_fractions: {t_preds[-1]:g} s lies after the end of "
-            f"{settings['flight']} ({end:g} s)"
+            f"{settings.flight} ({end:g} s)"
         )
-    ctx.log(f"prognostic assessment on {Path(settings['flight']).name}: forecasts from "
+    ctx.log(f"prognostic assessment on {Path(settings.flight).name}: forecasts from "
             + ", ".join(f"{t:g}" for t in t_preds) + " s")  # fmt: skip
     forecasts = prognosis.forecasts_along(cell, mission, draws, flight, t_preds, key)
     scores = prognosis.assess_forecasts(mission, forecasts, eod_true)
     rul = scores.pop("rul")
     table = pd.DataFrame(scores.pop("per_prediction"))
     ctx.write("prognostics.csv", lambda tmp: table.to_csv(tmp, index=False, float_format="%.6g"))
-    scores["flight"] = str(settings["flight"])
+    scores["flight"] = str(settings.flight)
     ctx.write_json("prognostics.json", scores)
     alpha = scores["alpha_lambda"]["alpha"]
     ctx.write("figures/alpha_lambda.png",
@@ -123,48 +157,10 @@ def _assess(ctx, settings, cell, mission, draws, key) -> dict:
     }
 
 
-def _check(settings: Mapping, where: str) -> None:
-    if not settings.get("posterior") and not settings.get("from_step"):
-        raise InputError(f"{where}: give posterior (a file) or from_step (a fit step's id)")
-    samples = settings["samples"]
-    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-        raise InputError(f"{where}.samples: must be a positive integer, got {samples!r}")
-    fractions = settings["t_pred_fractions"]
-    if (
-        not isinstance(fractions, list)
-        or not fractions
-        or not all(
-            isinstance(f, int | float) and not isinstance(f, bool) and 0 < f < 1 for f in fractions
-        )
-        or sorted(fractions) != fractions
-    ):
-        raise InputError(
-            f"{where}.t_pred_fractions: an increasing list of fractions of the true EOD in "
-            f"(0, 1), got {fractions!r}"
-        )
-    if settings.get("flight"):
-        _eod_true(settings, where)
-
-
-def _register() -> None:
-    from uavuq_bayes.workflow import register_step
-
-    register_step(
-        "forecast",
-        _forecast_step,
-        allowed_keys=(
-            "posterior",
-            "from_step",
-            "profile",
-            "samples",
-            "flight",
-            "eod_true_s",
-            "t_pred_fractions",
-        ),
-        input_keys=("posterior", "profile", "flight"),
-        defaults={"samples": 2000, "t_pred_fractions": [0.25, 0.5, 0.75, 0.9]},
-        check=_check,
-    )
-
-
-_register()
+step = StepKind(
+    name="forecast",
+    settings=ForecastSettings,
+    run=run,
+    inputs=("posterior", "profile", "flight"),
+    posterior_from=("from_step",),
+)
