@@ -8,11 +8,15 @@ import numpy as np
 import pytest
 import yaml
 
-from uavuq_bayes import workflow
-from uavuq_bayes.case_study import FIGURE_DEFAULTS
+from uavuq_bayes import sensitivity_study, workflow
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.physics import motor as mot
-from uavuq_bayes.sensitivity_study import SENSITIVITY_DEFAULTS
+from uavuq_bayes.steps.paper_figures import PaperFigures
+from uavuq_bayes.steps.sensitivity import SensitivitySettings
+from uavuq_bayes.uncertainty import taxonomy
+
+FIGURE_DEFAULTS = PaperFigures(step="paper_figures").model_dump(exclude={"step", "id", "seed"})
+SENSITIVITY_DEFAULTS = SensitivitySettings(step="sensitivity").model_dump()
 
 SHIPPED = "workflows/paper_case_study.yaml"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -43,7 +47,7 @@ OVERRIDES = {
 
 def test_shipped_workflow_uses_the_papers_numbers():
     shipped = workflow.load_workflow(SHIPPED)
-    figures = {s.kind: s.settings for s in shipped.steps}["paper_figures"]
+    figures = {s.kind.name: s.options() for s in shipped.steps}["paper_figures"]
     fig4 = figures["fig4"]
     assert (fig4["n_samples"], fig4["dt"], fig4["t_end"], fig4["power_w"]) == (
         1000,
@@ -163,12 +167,18 @@ def test_sensitivity_indices_are_reported_for_each_input_and_category(run):
 @pytest.mark.parametrize(
     "step, message",
     [
-        ({"fig4": {"n_sample": 10}}, r"fig4: unknown key 'n_sample'"),
-        ({"fig4": {"dt": 0.3}}, r"fig4.t_end: .*whole number"),
-        ({"fig6": {"failed_element": [1, 3]}}, r"SM\(1,3\) is 0"),
-        ({"fig5": {"f_ratio": 1.2}}, "need <= 1"),
-        ({"fig7": {"corr_lnB_lnJ": 1.0}}, r"correlation must lie in \(-1, 1\)"),
-        ({"fig4": {"n_samples": "many"}}, "expected a number"),
+        ({"fig4": {"n_sample": 10}}, r"unknown key 'steps\[0\].fig4.n_sample'"),
+        ({"fig4": {"dt": 0.3}}, r"steps\[0\].fig4.t_end: .*whole number"),
+        ({"fig5": {"degradation_dt": 7000.0}}, r"fig5.degradation_horizon_s: .*whole number"),
+        ({"fig6": {"failed_element": [1, 3]}}, r"fig6.failed_element: SM\(1,3\) is 0"),
+        ({"fig6": {"failed_element": [2, 4]}}, r"fig6.failed_element\[1\]: input should be less"),
+        ({"fig6": {"failed_element": [2]}}, r"fig6.failed_element: list should have at least 2"),
+        ({"fig5": {"f_ratio": 1.2}}, r"fig5.f_ratio: input should be less than or equal to 1"),
+        ({"fig7": {"corr_lnB_lnJ": 1.0}}, r"fig7.corr_lnB_lnJ: input should be less than 1"),
+        ({"fig4": {"n_samples": "many"}}, r"fig4.n_samples: input should be a valid integer"),
+        ({"fig4": {"n_samples": 10.0}}, r"fig4.n_samples: input should be a valid integer"),
+        ({"fig4": {"power_w": float("nan")}}, r"fig4.power_w: input should be a finite number"),
+        ({"fig8": {"t_end": -2.0}}, r"fig8.t_end: input should be greater than 0"),
     ],
 )
 def test_bad_figure_settings_are_named_before_anything_runs(tmp_path, step, message):
@@ -176,6 +186,30 @@ def test_bad_figure_settings_are_named_before_anything_runs(tmp_path, step, mess
     wf.write_text(yaml.safe_dump({"name": "bad", "steps": [{"step": "paper_figures", **step}]}))
     with pytest.raises(InputError, match=message):
         workflow.load_workflow(wf)
+
+
+@pytest.mark.parametrize(
+    "step, message",
+    [
+        ({"eod": {"inputs": ["B"]}}, r"steps\[0\].eod.inputs\[0\]: input should be 'q_mobile'"),
+        ({"speed": {"inputs": ["soc_0"]}}, r"speed.inputs\[0\]: input should be 'B'"),
+        (
+            {"by_category": {"eod_inputs": []}},
+            r"by_category.eod_inputs: list should have at least 1",
+        ),
+        ({"voltage_by_category": {"t_end": 5.05}}, r"voltage_by_category.t_end: .*whole number"),
+    ],
+)
+def test_bad_sensitivity_settings_are_named_before_anything_runs(tmp_path, step, message):
+    wf = tmp_path / "bad.yaml"
+    wf.write_text(yaml.safe_dump({"name": "bad", "steps": [{"step": "sensitivity", **step}]}))
+    with pytest.raises(InputError, match=message):
+        workflow.load_workflow(wf)
+
+
+def test_the_inputs_the_sensitivity_models_take_are_registered_quantities():
+    for name in sensitivity_study.EOD_INPUTS + sensitivity_study.SPEED_INPUTS:
+        assert name in taxonomy.REGISTRY
 
 
 def test_defaults_cover_every_figure():

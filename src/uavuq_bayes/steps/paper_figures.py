@@ -22,7 +22,8 @@ Count = Annotated[int, Field(ge=1)]
 
 
 def whole_steps(horizon: str, step: str):
-    """A validator of field ``horizon``: a whole number of the (earlier) field ``step``."""
+    """A validator of field ``horizon``: a whole number of the (earlier) field ``step``. The
+    horizon's field validates its default too, so that a changed step alone is checked."""
 
     def check(value: float, info: ValidationInfo) -> float:
         if step in info.data:
@@ -37,7 +38,7 @@ class Eq2Case(Settings):
     ``t_end`` (s), power (W), process-noise variances (C²/s), initial state of charge."""
 
     dt: Positive = 0.1
-    t_end: Positive = 100.0
+    t_end: Positive = Field(100.0, validate_default=True)
     power_w: Positive = 8.0
     sigma2_q_sp: Positive = 10.0
     sigma2_q_bp: Positive = 10.0
@@ -75,7 +76,7 @@ class Fig5(Pwm):
 
     f_ratio: float = Field(0.95, gt=0, le=1)
     degradation_dt: Positive = 3600.0
-    degradation_horizon_s: Positive = 360_000.0
+    degradation_horizon_s: Positive = Field(360_000.0, validate_default=True)
     sigma_eta: Positive = taxonomy.SIGMA_ETA
     degradation_paths: Count = 20
 
