@@ -6,10 +6,13 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo paper test bench data lint clean
 
-$(STAMP): pyproject.toml
+# The versions the tests ran with (constraints.txt); setuptools too, because the wheel-install
+# test builds the package without build isolation, with this environment's backend.
+$(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/python -m pip install --quiet -c constraints.txt setuptools
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[dev]'
 	touch $(STAMP)
 
 # The main job on the shipped data: NUTS calibration of the battery and the motor, the EOD
