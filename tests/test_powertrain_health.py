@@ -40,6 +40,8 @@ def reduced_workflow(folder: Path) -> Path:
             step["samples"] = 200
         if step["step"] == "assess":
             step["config"] = str(campaign)
+        if step["step"] in ("forecast", "assess"):
+            step["allow_failed_gate"] = True  # short chains fail the gate, as they should
     path = folder / "powertrain_health_reduced.yaml"
     path.write_text(yaml.safe_dump(spec, sort_keys=False))
     return path
@@ -73,6 +75,8 @@ def test_reduced_run_writes_every_artefact_and_reports_progress(run):
     assert any(line.startswith("[1/5] battery") for line in lines)
     assert any("[5/5] report" in line for line in lines)
     assert any("NUTS: 2 chains x (40 + 40)" in line for line in lines)
+    ran_anyway = {s["id"]: s.get("ran_on_failed_gate") for s in manifest["steps"]}
+    assert ran_anyway["forecast"] == ran_anyway["assess"] == "battery"
 
 
 def test_the_forecast_is_scored_on_the_shipped_flight_from_every_prediction_time(run):

@@ -4,6 +4,7 @@ a folder outside the checkout and writes ``report.html`` (everything it reads at
 notebooks included, ships inside the wheel)."""
 
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -15,16 +16,20 @@ DATA = ROOT / "data"
 
 
 def _run(args, **kw):
-    result = subprocess.run([str(a) for a in args], capture_output=True, text=True, **kw)
-    return result
+    return subprocess.run([str(a) for a in args], capture_output=True, text=True, **kw)
 
 
 def test_the_wheel_in_a_fresh_venv_runs_a_fit_and_report_workflow_outside_the_checkout(tmp_path):
     # No build isolation and no dependencies: the wheel is built with this environment's
-    # backend, offline.
+    # backend, offline, from a copy of the sources (a build writes beside them).
+    source = tmp_path / "source"
+    shutil.copytree(ROOT / "src", source / "src",
+                    ignore=shutil.ignore_patterns("*.egg-info", "__pycache__"))  # fmt: skip
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(ROOT / name, source / name)
     wheels = tmp_path / "wheels"
     built = _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
-                  "--quiet", "--wheel-dir", wheels, ROOT], cwd=tmp_path)  # fmt: skip
+                  "--quiet", "--wheel-dir", wheels, source], cwd=tmp_path)  # fmt: skip
     assert built.returncode == 0, built.stderr
     (wheel,) = wheels.glob("uavuq_bayes-*.whl")
 

@@ -13,7 +13,7 @@ import yaml
 from pydantic import Field
 from typer.testing import CliRunner
 
-from uavuq_bayes import workflow
+from uavuq_bayes import extras, workflow
 from uavuq_bayes.cli import app
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.settings import InputFile, Settings
@@ -214,6 +214,22 @@ def test_a_run_folder_that_cannot_be_written_is_refused_before_any_step(tmp_path
     with pytest.raises(InputError, match=r"new/run: cannot be created in .* \(permission denied\)"):
         workflow.run_workflow(wf, tmp_path / "new" / "run", kinds=kinds(spy))
     assert ran == [] and not (tmp_path / "new").exists()
+
+
+def test_a_report_step_without_the_report_extra_is_refused_before_anything_runs(
+    tmp_path, monkeypatch
+):
+    found = extras.importlib.util.find_spec
+    monkeypatch.setattr(extras.importlib.util, "find_spec",
+                        lambda name, *a: None if name == "nbconvert" else found(name, *a))  # fmt: skip
+    wf = _write(tmp_path, "name: x\nsteps: [{step: test_echo}, {step: report}]\n")
+    with pytest.raises(InputError) as err:
+        workflow.run_workflow(wf, tmp_path / "run", kinds=kinds())
+    assert str(err.value) == (
+        f"{wf}: steps[1]: step 'report' needs nbconvert: install the 'report' extra "
+        "(pip install 'uavuq_bayes[report]')"
+    )
+    assert not (tmp_path / "run").exists()
 
 
 def test_cli_run_exits_2_with_one_line_for_a_missing_workflow_and_an_unknown_key(tmp_path):

@@ -4,6 +4,8 @@
 # -> one report.html.
 #   uavuq run workflows/powertrain_health.yaml --out runs/powertrain_health
 # (`make demo` runs exactly this.) Re-running into the same --out skips unchanged steps.
+# The forecast and the assessment do not run on a fit whose diagnostics gate failed (their
+# manifest records say blocked_by); `allow_failed_gate: true` in a step runs it anyway.
 name: powertrain_health
 seed: 2019
 steps:
