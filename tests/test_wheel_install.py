@@ -58,6 +58,9 @@ def test_the_wheel_in_a_fresh_venv_runs_a_fit_and_report_workflow_outside_the_ch
           - {{step: report}}
         """))  # fmt: skip
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
+    # Installed dependencies bring data files too (nbconvert's HTML templates): those of this
+    # environment, where the .pth line brings only its modules.
+    env["JUPYTER_PATH"] = str(Path(sys.prefix) / "share" / "jupyter")
     ran = _run([venv / "bin" / "uavuq", "run", "wf.yaml", "--out", "run"], cwd=work, env=env,
                timeout=1800)  # fmt: skip
     # 20 draws of one chain cannot pass the gate: exit 3, results written.
