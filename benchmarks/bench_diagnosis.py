@@ -1,9 +1,10 @@
 """Fault-assessment campaign: wall time and replications per second.
 
-Work: the default campaign of ``uavuq assess faults`` (no ``--config``; diagnosis.DEFAULTS):
-500 healthy calibration and 800 healthy test runs, 5 faults x 3 magnitudes x 2 onsets x 20
-replications, 61 signature and 242 uncertainty-budget runs; each run 120 s of unmonitored
-hover and 30 s monitored, "dq" mode, Kvaerno5 at rtol = atol = 1e-6, vmapped in chunks of 32.
+Work: the default campaign of ``uavuq assess faults`` (no ``--config``; the defaults of
+``diagnosis.Campaign``): 500 healthy calibration and 800 healthy test runs, 5 faults x 3
+magnitudes x 2 onsets x 20 replications, 61 signature and 242 uncertainty-budget runs; each run
+120 s of unmonitored hover and 30 s monitored, "dq" mode, Kvaerno5 at rtol = atol = 1e-6,
+vmapped in chunks of 32.
 Posteriors: synthetic ones around the physics defaults (a posterior's spread, not its centre,
 sets the cost), so the script runs without the fits. Reported: the whole campaign (compilation
 included), its simulation part, one compiled chunk of healthy runs, and one chunk that mixes
@@ -27,6 +28,7 @@ from _common import best_of, machine, table
 import uavuq_bayes  # noqa: F401  (float64)
 from uavuq_bayes.health import diagnosis as dg
 from uavuq_bayes.health import faults
+from uavuq_bayes.health.diagnosis import replications
 from uavuq_bayes.physics import battery as bat
 from uavuq_bayes.physics import motor as mot
 from uavuq_bayes.uncertainty import propagation
@@ -66,8 +68,8 @@ def main() -> None:
     mixed_faults = [faults.healthy() if i % 2 else campaign.faults[0].fault(0.1, 8.0)
                     for i in range(campaign.chunk_size)]  # fmt: skip
     mixed = dg.sample_replications(model, campaign, jax.random.PRNGKey(1), mixed_faults)
-    rows = jax.tree.map(np.asarray, (mixed, np.full(campaign.chunk_size, campaign.rtol)))
-    fn = dg._run_fn(dg._simulation_settings(campaign))
+    rows = jax.tree.map(np.asarray, (mixed, np.full(campaign.chunk_size, campaign.solver.rtol)))
+    fn = replications._run_fn(replications._simulation_settings(campaign))
     propagation.propagate(fn, rows, chunk_size=campaign.chunk_size)
     mixed_chunk = best_of(lambda: propagation.propagate(fn, rows, chunk_size=campaign.chunk_size),
                           repeat=2)  # fmt: skip

@@ -3,10 +3,11 @@
 #   uavuq assess faults --posterior runs/fit/battery_posterior.nc \
 #                       --posterior runs/fit/motor_posterior.nc \
 #                       --config workflows/fault_assessment.yaml --seed 0 --out runs/assessment
-# Every key is optional (the defaults in diagnosis.DEFAULTS fill the rest); an unknown key
-# stops the run (exit 2) naming it. A minute of hover per replication, three onsets, four
-# magnitudes per fault and a larger healthy test set: some 4 000 replications, about ten
-# times the default campaign's simulated time (see benchmarks/RESULTS.md, "Diagnosis").
+# Every key is optional (the defaults of health/diagnosis/settings.py fill the rest); an
+# unknown key or a value out of range stops the run (exit 2) naming it. A minute of hover per
+# replication, three onsets, four magnitudes per fault and a larger healthy test set: some
+# 4 000 replications, about ten times the default campaign's simulated time (see
+# benchmarks/RESULTS.md, "Diagnosis").
 
 operating_point:
   duty: 0.8                # throttle (modulation index)

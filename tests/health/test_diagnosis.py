@@ -1,4 +1,5 @@
-"""Fault diagnosis: campaign checks, posteriors, threshold, CUSUM, and a tiny campaign end to end."""
+"""Fault diagnosis: campaign settings, posteriors, threshold, CUSUM, and a tiny campaign end to
+end."""
 
 import json
 
@@ -15,9 +16,10 @@ from uavuq_bayes.cli import app
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.health import diagnosis as dg
 from uavuq_bayes.health import faults
+from uavuq_bayes.health.diagnosis import replications
 from uavuq_bayes.physics import battery as bat
 from uavuq_bayes.physics import motor as mot
-from uavuq_bayes.workflow import run_workflow
+from uavuq_bayes.settings import validate
 
 COLUMNS = [
     "fault", "magnitude", "replications", "false_alarm_rate", "missed_detection_rate",
@@ -75,15 +77,14 @@ def tiny_config(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def assessment(posteriors, tiny_config, tmp_path_factory):
-    """The tiny campaign through the workflow step ``assess`` (writes RUN/assessment/)."""
-    folder = tmp_path_factory.mktemp("run")
-    workflow = folder / "assess.yaml"
-    workflow.write_text(yaml.safe_dump({"name": "tiny", "seed": 3, "steps": [{
-        "step": "assess", "config": str(tiny_config),
-        "posteriors": [str(posteriors["battery"]), str(posteriors["motor"])],
-    }]}))  # fmt: skip
-    run_workflow(workflow, folder / "out")
-    return folder / "out" / "assessment"
+    """The tiny campaign through ``assess_faults`` (what ``uavuq assess faults`` runs)."""
+    out = tmp_path_factory.mktemp("run") / "assessment"
+    dg.assess_faults([posteriors["battery"], posteriors["motor"]], out, config=tiny_config, seed=3)
+    return out
+
+
+def tiny(**changes):
+    return validate(dg.Campaign, {**TINY, **changes}, "TINY")
 
 
 def _config_error(tmp_path, content, match):
@@ -95,28 +96,68 @@ def _config_error(tmp_path, content, match):
 
 def test_unknown_config_keys_are_named_with_the_file(tmp_path):
     _config_error(tmp_path, {"detectr": {}}, r"campaign.yaml: unknown key 'detectr'")
-    _config_error(tmp_path, {"detector": {"drift": 1}}, r"detector: unknown key 'drift'")
+    _config_error(tmp_path, {"detector": {"drift": 1}}, r"unknown key 'detector.drift'")
     _config_error(tmp_path, {"faults": [{"type": "friction", "magnitudes": [1], "size": 2}]},
-                  r"faults\[0\]: unknown key 'size'")  # fmt: skip
+                  r"unknown key 'faults\[0\].size'")  # fmt: skip
 
 
 def test_unknown_fault_type_and_nonpositive_magnitude_are_refused_with_their_key(tmp_path):
     _config_error(tmp_path, {"faults": [{"type": "stuck", "magnitudes": [0.1]}]},
-                  r"faults\[0\].type: unknown fault type 'stuck'")  # fmt: skip
+                  r"faults\[0\].type: unknown fault type .*got 'stuck'")  # fmt: skip
     _config_error(tmp_path, {"faults": [{"type": "friction", "magnitudes": [0.2, 0.0]}]},
                   r"faults\[0\].magnitudes\[1\]: .*must lie in")  # fmt: skip
 
 
 def test_a_fault_without_observable_effect_is_refused_rather_than_scored(tmp_path):
     _config_error(tmp_path, {"faults": [{"type": "pwm_frequency_drop", "magnitudes": [0.05]}]},
-                  "no observable effect")  # fmt: skip
+                  r"faults\[0\].type: pwm_frequency_drop has no observable effect")  # fmt: skip
     _config_error(tmp_path, {"faults": [{"type": "switch_open", "element": [3, 1],
-                                         "magnitudes": [1.0]}]}, "no observable effect")  # fmt: skip
+                                         "magnitudes": [1.0]}]},
+                  r"faults\[0\].element: .*no observable effect")  # fmt: skip
+    _config_error(tmp_path, {"faults": [{"type": "friction", "element": [2, 3],
+                                         "magnitudes": [1.0]}]},
+                  r"faults\[0\].element: only switch_open")  # fmt: skip
+    _config_error(tmp_path, {"faults": [{"type": "friction", "magnitudes": [1.0]},
+                                        {"type": "friction", "magnitudes": [2.0]}]},
+                  "faults: each fault type may appear once")  # fmt: skip
 
 
-def test_a_calibration_set_too_small_for_the_false_alarm_rate_is_refused(tmp_path):
-    _config_error(tmp_path, {"healthy": {"calibration": 100}}, "need at least 459")
-    _config_error(tmp_path, {"onsets_s": [2.0]}, "after the baseline window")
+def test_rules_between_keys_are_refused_naming_the_key(tmp_path):
+    _config_error(tmp_path, {"healthy": {"calibration": 100}},
+                  r"campaign.yaml: healthy.calibration: .*need at least 459")  # fmt: skip
+    _config_error(tmp_path, {"onsets_s": [2.0]}, "onsets_s: must lie after the baseline window")
+    _config_error(tmp_path, {"baseline_s": [0.0, 40.0]}, r"baseline_s: .*< horizon_s")
+    _config_error(tmp_path, {"sensors": {"battery_hz": 3.0}},
+                  "sensors.speed_hz: must be a whole multiple of sensors.battery_hz")  # fmt: skip
+    _config_error(tmp_path, {"detector": {"isolation_window_s": 1.0}},
+                  r"detector.isolation_window_s: must span two battery samples")  # fmt: skip
+
+
+def test_bounds_and_types_are_refused_naming_the_key(tmp_path):
+    _config_error(tmp_path, {"detector": {"false_alarm_rate": 1.5}},
+                  r"detector.false_alarm_rate: input should be less than 1, got 1.5")  # fmt: skip
+    _config_error(tmp_path, {"operating_point": {"duty": True}},
+                  r"operating_point.duty: input should be a valid number, got True")  # fmt: skip
+    _config_error(tmp_path, {"healthy": {"test": 10.5}}, r"healthy.test: .*valid integer")
+    _config_error(tmp_path, {"warmup_s": float("inf")}, r"warmup_s: .*finite number")
+    _config_error(tmp_path, {"solver": {"name": "rk4"}}, r"solver.name: must be one of .*'rk4'")
+
+
+def test_keys_not_given_keep_their_defaults_within_a_section():
+    campaign = tiny(detector={"false_alarm_rate": 0.1, "confidence": 0.9})
+    assert campaign.detector.cusum_drift == dg.Campaign().detector.cusum_drift
+    assert campaign.detector.isolation_window_s == dg.Campaign().detector.isolation_window_s
+    assert campaign.baseline_s == (0.0, 2.0) and isinstance(campaign.baseline_s[1], float)
+
+
+def test_the_simulation_cache_key_holds_what_a_run_depends_on_and_nothing_else():
+    key = replications._simulation_settings
+    assert key(tiny()) == key(tiny(detector={"false_alarm_rate": 0.2, "confidence": 0.9},
+                                    replications=3, onsets_s=[3.0]))  # fmt: skip
+    assert hash(key(tiny())) == hash(key(tiny(healthy={"calibration": 30, "test": 5})))
+    assert key(tiny()) != key(tiny(horizon_s=6.0))
+    assert key(tiny()) != key(tiny(solver={"rtol": 1e-7}))
+    assert key(tiny()) != key(tiny(operating_point={"duty": 0.7}))
 
 
 def test_a_posterior_without_a_needed_variable_is_named(tmp_path):
@@ -129,7 +170,7 @@ def test_a_posterior_without_a_needed_variable_is_named(tmp_path):
 def test_battery_faults_need_the_battery_posterior(posteriors):
     model = dg.read_posteriors([posteriors["motor"]])
     with pytest.raises(InputError, match="battery_resistance needs the battery posterior"):
-        dg.check_coverage(dg.campaign_from_mapping(TINY), model)
+        dg.check_coverage(tiny(), model)
 
 
 def test_the_motor_fits_current_noise_is_the_battery_current_noise(posteriors):
@@ -195,7 +236,7 @@ def test_healthy_false_alarm_rate_is_measured_on_runs_not_used_for_the_threshold
 
 
 def test_the_same_seed_gives_the_same_draws_and_noise(posteriors):
-    campaign = dg.campaign_from_mapping(TINY)
+    campaign = tiny()
     model = dg.read_posteriors([posteriors["battery"], posteriors["motor"]])
     key = jax.random.PRNGKey(7)
     runs = [faults.healthy(), faults.make_fault("switch_open", 0.3, 2.5)]
@@ -214,7 +255,7 @@ def test_the_same_seed_gives_the_same_draws_and_noise(posteriors):
 def test_simulate_returns_each_run_in_its_place_whatever_the_grouping(posteriors):
     """simulate() regroups runs into homogeneous chunks (healthy / faulted / tolerance) and
     pads each group: every run must still come back in its own row, equal to its solo run."""
-    campaign = dg.campaign_from_mapping({**TINY, "chunk_size": 2})
+    campaign = tiny(chunk_size=2)
     model = dg.read_posteriors([posteriors["battery"], posteriors["motor"]])
     runs = [faults.make_fault("switch_open", 0.3, 2.5), faults.healthy(),
             faults.make_fault("battery_resistance", 0.5, 2.5), faults.healthy(), faults.healthy()]  # fmt: skip
@@ -235,7 +276,7 @@ def test_cli_exits_2_on_bad_input_and_refuses_to_overwrite(posteriors, tmp_path,
     bad.write_text("detector: {alpha: 0.1}\n")
     args = ["assess", "faults", "--posterior", str(posteriors["motor"]), "--out", str(tmp_path)]
     result = runner.invoke(app, [*args, "--config", str(bad)])
-    assert result.exit_code == 2 and "unknown key 'alpha'" in result.output
+    assert result.exit_code == 2 and "bad.yaml: unknown key 'detector.alpha'" in result.output
     result = runner.invoke(app, args)  # default campaign has battery faults
     assert result.exit_code == 2 and "needs the battery posterior" in result.output
     both = ["--posterior", str(posteriors["battery"]), "--posterior", str(posteriors["motor"])]
@@ -246,9 +287,9 @@ def test_cli_exits_2_on_bad_input_and_refuses_to_overwrite(posteriors, tmp_path,
 def test_signature_grids_stop_short_of_a_fault_that_empties_the_cell():
     """The isolator's largest capacity fade: 90 % (a 99 % fade drained the cell within the
     horizon and one such solve held its vmapped chunk for half an hour)."""
-    campaign = dg.campaign_from_mapping({})
-    grids = {s.kind: dg.magnitude_grid(s) for s in campaign.faults}
+    campaign = dg.load_campaign(None)
+    grids = {s.type: dg.magnitude_grid(s) for s in campaign.faults}
     assert grids["capacity_fade"].max() == pytest.approx(0.9)
     assert grids["switch_open"].max() == pytest.approx(0.2)  # twice the largest, 0.1
     for spec in campaign.faults:
-        assert grids[spec.kind].max() >= max(spec.magnitudes)
+        assert grids[spec.type].max() >= max(spec.magnitudes)

@@ -117,37 +117,47 @@ def make_fault(kind: str, magnitude: float, onset: float, element=DEFAULT_SWITCH
     if spec is None:
         raise InputError(f"unknown fault type {kind!r} (known: {', '.join(KINDS)})")
     m = float(magnitude)
-    within = m <= spec.max_magnitude if spec.max_inclusive else m < spec.max_magnitude
-    if not (m > 0.0 and within):
-        bound = "]" if spec.max_inclusive else ")"
-        raise InputError(
-            f"fault {kind}: magnitude must lie in (0, {spec.max_magnitude:g}{bound}, got {m:g}"
-        )
+    problem = magnitude_problem(kind, m)
+    if problem:
+        raise InputError(f"fault {kind}: magnitude {problem}, got {m:g}")
     if not float(onset) >= 0.0:
         raise InputError(f"fault {kind}: onset must be a non-negative time (s), got {onset!r}")
     if kind == "switch_open":
-        return Fault(onset=onset, switch_matrix=_switch_factor(element, m))
+        problem = switch_problem(element)
+        if problem:
+            raise InputError(f"fault switch_open: element {problem}")
+        row, col = (int(i) for i in element)
+        return Fault(onset=onset, switch_matrix=jnp.ones((3, 3)).at[row - 1, col - 1].set(1.0 - m))
     factor = 1.0 - m if kind in ("pwm_frequency_drop", "capacity_fade") else 1.0 + m
     return Fault(onset=onset, **{spec.parameter: factor})
 
 
-def _switch_factor(element, m: float) -> jax.Array:
+def magnitude_problem(kind: str, m: float) -> str | None:
+    """What is wrong with magnitude ``m`` of the fault ``kind`` (None: nothing)."""
+    spec = KINDS[kind]
+    within = m <= spec.max_magnitude if spec.max_inclusive else m < spec.max_magnitude
+    if m > 0.0 and within:
+        return None
+    return f"must lie in (0, {spec.max_magnitude:g}{']' if spec.max_inclusive else ')'}"
+
+
+def switch_problem(element) -> str | None:
+    """What is wrong with ``element``, 1-based ``(row, column)``, as the switch of a
+    ``switch_open`` (None: nothing)."""
     try:
         row, col = (int(i) for i in element)
     except (TypeError, ValueError):
-        raise InputError(
-            f"fault switch_open: element must be [row, column], got {element!r}"
-        ) from None
+        return f"must be [row, column], got {element!r}"
     if not (1 <= row <= 3 and 1 <= col <= 3):
-        raise InputError(f"fault switch_open: element ({row}, {col}) is outside the 3x3 matrix")
+        return f"({row}, {col}) is outside the 3x3 matrix"
     if esc_mod.HEALTHY_SWITCH_MATRIX[row - 1][col - 1] == 0.0:
-        raise InputError(f"fault switch_open: element ({row}, {col}) is 0, no switch drives it")
+        return f"({row}, {col}) is 0, no switch drives it"
     if row == 3:
-        raise InputError(
-            f"fault switch_open: element ({row}, {col}) only changes v_ca, which the motor "
-            "model does not use (it takes v_ab and v_bc): no observable effect"
+        return (
+            f"({row}, {col}) only changes v_ca, which the motor model does not use (it takes "
+            "v_ab and v_bc): no observable effect"
         )
-    return jnp.ones((3, 3)).at[row - 1, col - 1].set(1.0 - m)
+    return None
 
 
 def stack(faults) -> Fault:
