@@ -23,9 +23,10 @@ PACK = pt.PowertrainParams(
 )
 ONSET, T_END, DT = 0.1, 0.25, 1e-3
 BATTERY_ONSET, BATTERY_END = 2.0, 32.0
+DQ = pt.DQ()
 
 
-def _sim(params, fault, mode="dq", **kw):
+def _sim(params, fault, mode=DQ, **kw):
     return faults.simulate(params, fault, DUTY, T_END, dt_save=DT, mode=mode, solver="tsit5",
                            max_steps=200_000, **kw)  # fmt: skip
 
@@ -83,7 +84,9 @@ def test_unknown_kind_bad_magnitude_and_unobservable_switches_are_refused():
 
 
 def test_healthy_run_matches_simulate_powertrain_within_1e_5(fixed_supply_runs):
-    reference = pt.simulate_powertrain(FIXED, DUTY, T_END, dt_save=DT, mode="dq", supply_voltage=V)
+    reference = pt.simulate_powertrain(
+        FIXED, DUTY, T_END, dt_save=DT, mode=pt.DQ(), supply_voltage=V
+    )
     np.testing.assert_allclose(fixed_supply_runs[0], reference["state"], rtol=1e-5, atol=1e-5)
 
 
@@ -172,8 +175,8 @@ def test_dq_switch_fault_matches_the_averaged_speed_drop_but_not_its_supply_curr
     fault = faults.make_fault("switch_open", 0.3, ONSET)
     n = 50  # the last 50 ms
     out = {
-        (mode, name): _sim(FIXED, f, mode=mode, supply_voltage=V)
-        for mode in ("dq", "averaged")
+        (mode.name, name): _sim(FIXED, f, mode=mode, supply_voltage=V)
+        for mode in (pt.DQ(), pt.Averaged())
         for name, f in (("healthy", faults.healthy()), ("faulted", fault))
     }
 
@@ -188,6 +191,7 @@ def test_dq_switch_fault_matches_the_averaged_speed_drop_but_not_its_supply_curr
 
 
 def test_switching_mode_is_refused():
-    with pytest.raises(ValueError, match="'averaged' or 'dq'"):
-        faults.simulate(FIXED, faults.healthy(), DUTY, 0.01, dt_save=1e-3, mode="switching",
-                        supply_voltage=V)  # fmt: skip
+    for mode in (pt.Switching(), "switching"):
+        with pytest.raises(ValueError, match="must be Averaged or DQ"):
+            faults.simulate(FIXED, faults.healthy(), DUTY, 0.01, dt_save=1e-3, mode=mode,
+                            supply_voltage=V)  # fmt: skip

@@ -19,7 +19,7 @@ OPEN_LOOP = esc.ESCParams(f=50.0, f_st=2000.0, commutation="open_loop")
 def _fine_mean(params, t0, span, theta_e, duty, n=20_000):
     """Mean of the instantaneous square waves over [t0, t0 + span] on a fine midpoint grid."""
     ts = t0 + (np.arange(n) + 0.5) * span / n
-    F = jax.vmap(lambda t: esc.pwm_signals(params, t, theta_e, duty, "switching"))(ts)
+    F = jax.vmap(lambda t: esc.pwm_signals(params, t, theta_e, duty, esc.Switching()))(ts)
     return np.asarray(F).mean(axis=0)
 
 
@@ -27,7 +27,7 @@ def test_averaged_signals_are_the_carrier_period_means_of_the_square_waves():
     theta_e, duty = 0.7, 0.8
     period = 1.0 / ROTOR.f_st
     fine = _fine_mean(ROTOR, 3.0 * period, period, theta_e, duty)
-    averaged = np.asarray(esc.pwm_signals(ROTOR, 0.0, theta_e, duty, "averaged"))
+    averaged = np.asarray(esc.pwm_signals(ROTOR, 0.0, theta_e, duty, esc.Averaged()))
     np.testing.assert_allclose(fine, averaged, atol=1e-4)
     np.testing.assert_allclose(
         averaged, 0.5 * (1 + np.asarray(esc.references(ROTOR, 0.0, theta_e, duty)))
@@ -38,15 +38,15 @@ def test_averaged_signals_are_the_carrier_period_means_of_the_square_waves():
 def test_step_mean_equals_the_mean_of_the_square_wave_over_the_step(t0):
     """Including steps that straddle a carrier edge, and late times (no cancellation)."""
     dt = 0.37 / ROTOR.f_st
-    exact = np.asarray(esc.pwm_signals(ROTOR, t0, 0.4, 0.9, "switching", dt))
+    exact = np.asarray(esc.pwm_signals(ROTOR, t0, 0.4, 0.9, esc.Switching(), dt))
     np.testing.assert_allclose(exact, _fine_mean(ROTOR, t0, dt, 0.4, 0.9), atol=2e-4)
 
 
 def test_step_mean_over_a_whole_carrier_period_is_the_averaged_signal():
     for t0 in (0.0, 0.123456):
-        window = np.asarray(esc.pwm_signals(ROTOR, t0, 2.0, 0.6, "switching", 1.0 / ROTOR.f_st))
+        window = np.asarray(esc.pwm_signals(ROTOR, t0, 2.0, 0.6, esc.Switching(), 1.0 / ROTOR.f_st))
         np.testing.assert_allclose(
-            window, esc.pwm_signals(ROTOR, t0, 2.0, 0.6, "averaged"), atol=1e-9
+            window, esc.pwm_signals(ROTOR, t0, 2.0, 0.6, esc.Averaged()), atol=1e-9
         )
 
 
@@ -81,7 +81,7 @@ def _positive_sequence_from_phase_voltages(params, V, duty):
     balanced wye -> their fundamentals -> symmetrical components."""
     psi = np.linspace(0.0, 2 * np.pi, 720, endpoint=False)
     F = jax.vmap(
-        lambda p: esc.pwm_signals(params, 0.0, p - esc.ROTOR_REFERENCE_OFFSET, duty, "averaged")
+        lambda p: esc.pwm_signals(params, 0.0, p - esc.ROTOR_REFERENCE_OFFSET, duty, esc.Averaged())
     )(psi)
     v = np.asarray(jax.vmap(lambda f: esc.line_voltages(params, V, f))(F))
     v_ab, v_bc = v[:, 0], v[:, 1]
@@ -132,3 +132,9 @@ def test_validate_rejects_impossible_parameters():
     with pytest.raises(ValueError, match="commutation"):
         esc.ESCParams(commutation="sensorless")
     assert esc.validate(esc.ESCParams()) is not None
+
+
+def test_pwm_signals_refuse_a_mode_they_do_not_resolve():
+    for mode in (esc.DQ(), "averaged"):
+        with pytest.raises(TypeError, match="Switching or Averaged"):
+            esc.pwm_signals(ROTOR, 0.0, 0.0, 0.5, mode)

@@ -2,9 +2,9 @@
 
 Each test starts the motor at rest, fed by a bench supply of fixed voltage, and steps the
 ESC's duty (modulation index) at ``t = 0``. The truth is the **switching** powertrain
-(:func:`~uavuq_bayes.physics.powertrain.simulate_powertrain`, ``mode="switching"``: square-wave
+(:func:`~uavuq_bayes.physics.powertrain.simulate_powertrain`, mode ``Switching``: square-wave
 ESC at a fixed step of ``1 / (20 f_st)``, trapezoidal back-EMF, propeller load) with motor
-parameters off their nominal values. The calibration model is the rotor-frame ``"dq"`` model
+parameters off their nominal values. The calibration model is the rotor-frame ``DQ`` model
 (:mod:`uavuq_bayes.probabilistic.motor`), so the method mismatch of a real bench test is
 present here too.
 
@@ -81,7 +81,7 @@ def noise_free_means(spec: SpinUpSet, duty: float) -> tuple[np.ndarray, np.ndarr
     params = pt.PowertrainParams(esc=spec.esc, motor=spec.motor, propeller=spec.propeller)
     dt = spec.sample_period_s
     out = pt.simulate_powertrain(
-        params, duty, spec.duration_s, dt_save=dt, mode="switching",
+        params, duty, spec.duration_s, dt_save=dt, mode=pt.Switching(),
         supply_voltage=spec.supply_voltage,
     )  # fmt: skip
     state = np.asarray(out["state"])

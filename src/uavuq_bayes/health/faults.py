@@ -30,7 +30,7 @@ What the measured outputs can show (checked in tests/health/test_faults.py):
 * A ``switch_open`` on the third row of the matrix changes only ``v_ca``, which the motor model
   does not consume (it takes ``v_ab``, ``v_bc``; physics/esc.py): no effect in any mode, so
   :func:`make_fault` refuses it, as it refuses zero elements (no switch there).
-* In the ``"dq"`` mode a switch fault acts through the positive-sequence voltage alone; the
+* In the :class:`~uavuq_bayes.physics.esc.DQ` mode a switch fault acts through the positive-sequence voltage alone; the
   DC and negative-sequence parts it also makes (their copper loss and a torque ripple at twice
   the electrical frequency, zero on average) are dropped.
 
@@ -81,6 +81,7 @@ KINDS: dict[str, FaultKind] = {
     )
 }  # fmt: skip
 DEFAULT_SWITCH = (2, 3)  # 1-based (row, column): the paper's Figure 6
+_DQ = pt.DQ()
 # The cell's four charge states within the powertrain state.
 _CHARGES = slice(pt.BATTERY.start + bat.Q_S_P, pt.BATTERY.start + bat.Q_S_N + 1)
 
@@ -201,17 +202,17 @@ def _duty_at(duty, t):
 class _Field(eqx.Module):
     """``pt.rates`` with a time-varying throttle and a shifted ESC clock."""
 
-    mode: str = eqx.field(static=True)
+    mode: pt.Mode = eqx.field(static=True)
 
     def __call__(self, t, y, args):
         params, duty, voltage, shift = args
         return pt.rates(params, t + shift, y, _duty_at(duty, t), voltage, self.mode)
 
 
-def _check_mode(mode: str) -> None:
-    if mode not in ("averaged", "dq"):
+def _check_mode(mode: pt.Mode) -> None:
+    if not isinstance(mode, pt.Averaged | pt.DQ):
         raise ValueError(
-            f"faulted runs integrate with solve(): mode must be 'averaged' or 'dq', got {mode!r} "
+            f"faulted runs integrate with solve(): mode must be Averaged or DQ, got {mode!r} "
             "(the switching mode's carrier ripple is not seen by sensors sampling at <= 1 kHz)"
         )
 
@@ -222,7 +223,7 @@ def trajectory(
     duty: float | Callable,
     ts: jax.Array,
     *,
-    mode: str = "dq",
+    mode: pt.Mode = _DQ,
     voltage=None,
     y0: jax.Array | None = None,
     solver: str = "kvaerno5",
@@ -274,7 +275,7 @@ def params_at(params: pt.PowertrainParams, fault: Fault, t) -> pt.PowertrainPara
     return jax.tree.map(lambda h, d: jnp.where(faulted, d, h), params, degraded(params, fault))
 
 
-def outputs(params, fault, t, y, duty, voltage=None, mode: str = "dq") -> dict[str, jax.Array]:
+def outputs(params, fault, t, y, duty, voltage=None, mode: pt.Mode = _DQ) -> dict[str, jax.Array]:
     """:func:`uavuq_bayes.physics.powertrain.outputs` of a faulted run at one ``(t, y)``."""
     onset = jnp.minimum(fault.onset, t)
     shift = jnp.where(t >= fault.onset, esc_time_shift(fault, onset), 0.0)
@@ -289,14 +290,16 @@ def simulate(
     t_end: float,
     *,
     dt_save: float,
-    mode: str = "dq",
+    mode: pt.Mode | str = _DQ,
     supply_voltage=None,
     **kw,
 ) -> dict[str, jax.Array]:
     """A faulted :func:`~uavuq_bayes.physics.powertrain.simulate_powertrain`: the outputs
     :data:`~uavuq_bayes.physics.powertrain.OUTPUT_NAMES` every ``dt_save`` s from rest, and
-    ``"state"``. ``supply_voltage`` (V) replaces the battery by a fixed supply; ``kw`` go to
+    ``"state"``. ``mode``: a mode or its name (:func:`~uavuq_bayes.physics.powertrain.mode`);
+    ``supply_voltage`` (V) replaces the battery by a fixed supply; ``kw`` go to
     :func:`trajectory`."""
+    mode = pt.mode(mode)
     _check_mode(mode)
     if supply_voltage is not None:
         params = dataclasses.replace(params, battery=None)

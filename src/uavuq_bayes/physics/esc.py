@@ -13,17 +13,17 @@ MOSFET sets one of its elements to 0 (paper Sec. 4.2, Figure 6). A zeroed elemen
 ``v_ab + v_bc + v_ca = 0``: the motor (Appendix B) consumes only ``v_ab`` and ``v_bc``, so its
 implied ``v_ca`` is ``-(v_ab + v_bc)``, not the third row.
 
-Modes:
+Modes are types (:class:`Mode`), as diffrax's solvers are:
 
-* ``"switching"`` — the square waves. Over a fixed integration step ``[t, t + dt]`` the
+* :class:`Switching` — the square waves. Over a fixed integration step ``[t, t + dt]`` the
   function returns the exact mean of each square wave over the step (for references held
   at their mid-step values), which is the input a zero-order-hold step should apply;
   ``dt = 0`` gives the instantaneous square wave. The step must still be short against the
   carrier period (:func:`max_switching_dt`) to resolve the ripple.
-* ``"averaged"`` — each ``F_i`` replaced by its mean over a carrier period, ``d_i``; smooth
+* :class:`Averaged` — each ``F_i`` replaced by its mean over a carrier period, ``d_i``; smooth
   in time, so large adaptive steps are possible.
 
-The powertrain's ``"dq"`` mode also averages over the electrical period: it keeps the
+The powertrain's :class:`DQ` mode also averages over the electrical period: it keeps the
 positive-sequence fundamental of the averaged line voltages, :func:`fundamental_phase_voltage`
 (``V duty / 2`` for the healthy matrix). A faulted matrix also makes a DC and a
 negative-sequence part; they carry no mean torque and are dropped there (their copper loss
@@ -41,12 +41,12 @@ runs at the rotor's electrical frequency by construction.
 from __future__ import annotations
 
 import math
+from typing import ClassVar
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-MODES = ("switching", "averaged")
 COMMUTATIONS = ("rotor", "open_loop")
 PHASE_SHIFTS = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)  # rad, phi_1..phi_3
 HEALTHY_SWITCH_MATRIX = ((1.0, -1.0, 0.0), (0.0, 1.0, -1.0), (-1.0, 0.0, 1.0))  # Eq. (1)
@@ -57,6 +57,35 @@ MIN_STEPS_PER_CARRIER = 10  # switching mode: fewest integration steps per carri
 
 _SIN_SHIFTS = tuple(math.sin(p) for p in PHASE_SHIFTS)
 _COS_SHIFTS = tuple(math.cos(p) for p in PHASE_SHIFTS)
+
+
+class Mode(eqx.Module):
+    """How finely the ESC's output is resolved in time. Parse a name once
+    (:func:`uavuq_bayes.physics.powertrain.mode`), then pass the object."""
+
+    name: ClassVar[str]
+
+
+class Switching(Mode):
+    """The square waves, each averaged exactly over a fixed integration step."""
+
+    name: ClassVar[str] = "switching"
+
+
+class Averaged(Mode):
+    """Each square wave replaced by its mean over a carrier period, ``d_i = (1 + r_i) / 2``."""
+
+    name: ClassVar[str] = "averaged"
+
+
+class DQ(Mode):
+    """Averaged over the electrical period too: the positive-sequence fundamental
+    (:func:`fundamental_phase_voltage`), applied in the rotor frame by the powertrain."""
+
+    name: ClassVar[str] = "dq"
+
+
+_SWITCHING = Switching()
 
 
 def _matrix(x) -> jax.Array:
@@ -98,21 +127,22 @@ def references(params: ESCParams, t, theta_e, duty) -> jax.Array:
     )
 
 
-def pwm_signals(params: ESCParams, t, theta_e, duty, mode: str = "switching", dt=0.0):
+def pwm_signals(params: ESCParams, t, theta_e, duty, mode: Mode = _SWITCHING, dt=0.0):
     """Square waves ``F = (F_1, F_2, F_3)`` (-), shape (3,).
 
-    ``"switching"``: each square wave's mean over the step ``[t, t + dt]`` (``0 <= dt <= 1 /
+    :class:`Switching`: each square wave's mean over the step ``[t, t + dt]`` (``0 <= dt <= 1 /
     f_st``; ``dt = 0``: its value at ``t``), for references held at their values at the
     middle of the step: ``theta_e`` must be the rotor's electrical angle at ``t + dt / 2``.
     (Held at the start instead, the voltage lags by ``omega_e dt / 2``, which near
     ``omega_e L_M ~ R_s`` costs a first-order error in speed.)
-    ``"averaged"``: the carrier-period means ``d_i = (1 + r_i) / 2`` (references at the same time).
+    :class:`Averaged`: the carrier-period means ``d_i = (1 + r_i) / 2`` (references at the
+    same time).
     """
     d = 0.5 * (1.0 + references(params, t + 0.5 * dt, theta_e, duty))
-    if mode == "averaged":
+    if isinstance(mode, Averaged):
         return d
-    if mode != "switching":
-        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    if not isinstance(mode, Switching):
+        raise TypeError(f"PWM signals are Switching or Averaged, got {mode!r}")
     s0 = params.f_st * t
     # Carrier cycles from the start of the current one: no cancellation at large t.
     u0 = s0 - jnp.floor(s0)
@@ -148,11 +178,11 @@ def line_voltages(params: ESCParams, V, F) -> jax.Array:
     return V * jnp.sum(params.switch_matrix * F[..., None, :], axis=-1)
 
 
-def signals(params: ESCParams, ts, V, duty, theta_e=None, mode: str = "switching"):
+def signals(params: ESCParams, ts, V, duty, theta_e=None, mode: Mode = _SWITCHING):
     """PWM and line voltages on a time grid: ``(F, v)``, each of shape ``(len(ts), 3)``.
 
     ``theta_e`` (rad, one per time) is the rotor's electrical angle for rotor commutation;
-    open-loop commutation ignores it. Switching mode gives instantaneous square waves.
+    open-loop commutation ignores it. :class:`Switching` gives instantaneous square waves.
     """
     ts = jnp.asarray(ts, dtype=jnp.float64)
     theta = jnp.zeros_like(ts) if theta_e is None else jnp.asarray(theta_e, dtype=jnp.float64)

@@ -6,13 +6,14 @@ State (one unbatched trajectory)::
          E_in, E_copper, E_friction, E_load, Q_drawn,   accumulators (J, J, J, J, C)
          q_s_p, ..., T_b]                               battery (physics.battery), if any
 
-with ``x_1, x_2 = i_a, i_b`` in the ``"switching"`` and ``"averaged"`` modes and ``i_q, i_d``
-in the ``"dq"`` mode. The supply is a fixed voltage or a pack of ``n_series`` cells of
-:class:`~uavuq_bayes.physics.battery.BatteryParams` in series (voltage ``n_series V_cell``,
-every cell carrying the pack current). The inverter is lossless: the battery current follows
-from the power balance ``i_batt = P_in / V``, ``P_in`` the power into the stator; with a
-healthy switch matrix this is the switch-state current ``sum_x F_x i_x`` of the step, and it
-stays defined with a faulted one. A long run discharges the battery by what the motor took.
+with ``x_1, x_2 = i_a, i_b`` in the :class:`Switching` and :class:`Averaged` modes and
+``i_q, i_d`` in the :class:`DQ` mode. The supply is a fixed voltage or a pack of ``n_series``
+cells of :class:`~uavuq_bayes.physics.battery.BatteryParams` in series (voltage
+``n_series V_cell``, every cell carrying the pack current). The inverter is lossless: the
+battery current follows from the power balance ``i_batt = P_in / V``, ``P_in`` the power into
+the stator; with a healthy switch matrix this is the switch-state current ``sum_x F_x i_x`` of
+the step, and it stays defined with a faulted one. A long run discharges the battery by what
+the motor took.
 
 The accumulators integrate ``P_in``, the copper loss, the friction ``B omega^2``, the propeller
 work ``T_l omega`` and the battery charge ``i_batt`` alongside the state, so that the energy
@@ -20,20 +21,21 @@ balance ``E_in = E_copper + E_friction + E_load + Delta E_magnetic + Delta E_kin
 to integration accuracy (:func:`energy_balance_error`) and mean currents over a sampling
 interval are differences of ``Q_drawn``.
 
-Modes:
+Modes are types (:class:`~uavuq_bayes.physics.esc.Mode`, as diffrax's solvers are); a name
+(``"switching"``, ``"averaged"``, ``"dq"``) is parsed once by :func:`mode`:
 
-* ``"switching"``: the square waves at a fixed step ``dt`` (at most a tenth of a carrier period,
+* :class:`Switching`: the square waves at a fixed step ``dt`` (at most a tenth of a carrier period,
   :func:`~uavuq_bayes.physics.esc.max_switching_dt`; default ``1 / (20 f_st)``), by a
   ``lax.scan`` of Heun (RK2) steps applying the exact mean of each square wave over the step
   (zero-order hold of the ESC output, references at mid-step). Sampling the square waves at
   solver stages instead quantises the duty cycle to ``dt f_st`` (benchmarks/RESULTS.md).
-* ``"averaged"``: the ESC's carrier-period averages and the trapezoidal back-EMF, by diffrax
+* :class:`Averaged`: the ESC's carrier-period averages and the trapezoidal back-EMF, by diffrax
   Tsit5 (adaptive), or by fixed classical RK4 steps in a ``lax.scan`` when ``dt`` is given.
   Smooth in time but oscillating at the electrical frequency, with kinks at the trapezoid's
   corners: about 11 000 adaptive steps per simulated second for the default motor at 12 V,
   so batches are best run at a fixed ``dt = 1e-4`` (diffrax's fixed-step Tsit5 took 3.9-4.9x as
   long for the same accuracy: its per-step bookkeeping outweighs the arithmetic).
-* ``"dq"``: also averaged over the electrical period, in the rotor frame
+* :class:`DQ`: also averaged over the electrical period, in the rotor frame
   (:func:`~uavuq_bayes.physics.motor.dq_derivatives`, positive-sequence ESC voltage): no
   oscillation, so the steps are limited by the electrical time constants alone (about 800
   per simulated second). The model to calibrate (cheap, jit/vmap/grad-friendly); its steady
@@ -58,8 +60,10 @@ from uavuq_bayes.physics import battery as bat
 from uavuq_bayes.physics import esc as esc_mod
 from uavuq_bayes.physics import motor as mot
 from uavuq_bayes.physics import propeller as prop
+from uavuq_bayes.physics.esc import DQ, Averaged, Mode, Switching
 
-MODES = ("switching", "averaged", "dq")
+MODE_TYPES: dict[str, type[Mode]] = {m.name: m for m in (Switching, Averaged, DQ)}
+MODES = tuple(MODE_TYPES)  # the names: "switching", "averaged", "dq"
 MOTOR = slice(0, 4)
 E_IN, E_COPPER, E_FRICTION, E_LOAD, Q_DRAWN = range(4, 9)
 ACCUMULATOR_NAMES = ("E_in", "E_copper", "E_friction", "E_load", "Q_drawn")
@@ -72,6 +76,27 @@ OUTPUT_NAMES = (
 )  # fmt: skip
 SWITCHING_STEPS_PER_CARRIER = 20  # default switching-mode step: 1 / (20 f_st)
 _SCAN_UNROLL = 8  # switching steps per loop iteration: amortises the loop overhead
+
+
+def mode(name: str | Mode) -> Mode:
+    """The mode of a name in :data:`MODES` (a :class:`~uavuq_bayes.physics.esc.Mode` is
+    returned as it is); ``ValueError`` for any other name."""
+    if isinstance(name, Mode):
+        return name
+    if name not in MODE_TYPES:
+        raise ValueError(f"mode must be one of {MODES}, got {name!r}")
+    return MODE_TYPES[name]()
+
+
+_as_mode = mode  # for functions whose argument is called mode
+_SWITCHING, _AVERAGED = Switching(), Averaged()
+
+
+def _rotor_frame(mode: Mode) -> bool:
+    """Whether ``mode`` carries the motor's currents in the rotor frame (``i_q, i_d``)."""
+    if not isinstance(mode, Mode):
+        raise TypeError(f"expected a Mode (parse a name with powertrain.mode), got {mode!r}")
+    return isinstance(mode, DQ)
 
 
 class PowertrainParams(eqx.Module):
@@ -99,14 +124,16 @@ def supply_voltage(params: PowertrainParams, y: jax.Array, voltage=None) -> jax.
     return params.n_series * bat.voltage(params.battery, y[BATTERY])
 
 
-def applied_voltage(params: PowertrainParams, t, y, duty, V, mode: str, dt=0.0) -> jax.Array:
+def applied_voltage(params: PowertrainParams, t, y, duty, V, mode: Mode | str, dt=0.0) -> jax.Array:
     """What the ESC applies at ``t`` (over ``[t, t + dt]`` when switching).
 
-    ``"switching"``, ``"averaged"``: the line voltages ``[v_ab, v_bc, v_ca]`` (V). ``"dq"``:
-    ``[v_q, v_d]`` (V), the positive-sequence phase voltage in the back-EMF's frame.
+    :class:`Switching`, :class:`Averaged`: the line voltages ``[v_ab, v_bc, v_ca]`` (V).
+    :class:`DQ`: ``[v_q, v_d]`` (V), the positive-sequence phase voltage in the back-EMF's
+    frame. ``mode`` may be a name (see :func:`mode`).
     """
+    mode = _as_mode(mode)
     theta_e = y[mot.THETA_E]
-    if mode == "dq":
+    if _rotor_frame(mode):
         u = esc_mod.fundamental_phase_voltage(params.esc, V, duty)
         lead = esc_mod.reference_phase(params.esc, t, theta_e) - (theta_e + mot.EMF_PHASE_OFFSET)
         u = u * jnp.exp(1j * lead)
@@ -117,13 +144,13 @@ def applied_voltage(params: PowertrainParams, t, y, duty, V, mode: str, dt=0.0) 
     return esc_mod.line_voltages(params.esc, V, F)
 
 
-def dynamics(params: PowertrainParams, y: jax.Array, u: jax.Array, V, mode: str) -> jax.Array:
+def dynamics(params: PowertrainParams, y: jax.Array, u: jax.Array, V, mode: Mode) -> jax.Array:
     """``dy/dt`` for an applied voltage ``u`` (see :func:`applied_voltage`) and supply ``V``."""
     m = params.motor
     x = y[MOTOR]
     omega = x[mot.OMEGA_M]
     t_load = prop.load_torque(params.propeller, omega)
-    if mode == "dq":
+    if _rotor_frame(mode):
         dx = mot.dq_derivatives(m, x, u[0], u[1], t_load)
         p_in, p_copper = mot.dq_input_power(x, u[0], u[1]), mot.dq_copper_loss(m, x)
     else:
@@ -136,7 +163,7 @@ def dynamics(params: PowertrainParams, y: jax.Array, u: jax.Array, V, mode: str)
     return jnp.concatenate(parts)
 
 
-def rates(params: PowertrainParams, t, y, duty, voltage=None, mode: str = "averaged", dt=0.0):
+def rates(params: PowertrainParams, t, y, duty, voltage=None, mode: Mode = _AVERAGED, dt=0.0):
     """``dy/dt`` at ``(t, y)`` for throttle ``duty`` (-); ``voltage``: fixed supply (V)."""
     V = supply_voltage(params, y, voltage)
     return dynamics(params, y, applied_voltage(params, t, y, duty, V, mode, dt), V, mode)
@@ -144,9 +171,10 @@ def rates(params: PowertrainParams, t, y, duty, voltage=None, mode: str = "avera
 
 class VectorField(eqx.Module):
     """``f(t, y, args)`` for :func:`uavuq_bayes.solve.solve`, ``args = (params, duty,
-    voltage)``; ``voltage`` is ignored when ``params.battery`` is set."""
+    voltage)``; ``voltage`` is ignored when ``params.battery`` is set. ``mode``: a mode or its
+    name."""
 
-    mode: str = eqx.field(static=True, default="averaged")
+    mode: Mode = eqx.field(static=True, converter=_as_mode, default=_AVERAGED)
 
     def __call__(self, t, y, args):
         params, duty, voltage = args
@@ -156,15 +184,15 @@ class VectorField(eqx.Module):
 def _heun_step(params, t, y, duty, voltage, dt):
     """One switching-mode RK2 step, the ESC output held over ``[t, t + dt]``."""
     V = supply_voltage(params, y, voltage)
-    u = applied_voltage(params, t, y, duty, V, "switching", dt)
-    k1 = dynamics(params, y, u, V, "switching")
+    u = applied_voltage(params, t, y, duty, V, _SWITCHING, dt)
+    k1 = dynamics(params, y, u, V, _SWITCHING)
     y_pred = y + dt * k1
-    k2 = dynamics(params, y_pred, u, supply_voltage(params, y_pred, voltage), "switching")
+    k2 = dynamics(params, y_pred, u, supply_voltage(params, y_pred, voltage), _SWITCHING)
     return y + 0.5 * dt * (k1 + k2)
 
 
 def _rk4_step(params, t, y, duty, voltage, dt, mode):
-    """One classical RK4 step of the smooth (``"averaged"``, ``"dq"``) vector field."""
+    """One classical RK4 step of the smooth (:class:`Averaged`, :class:`DQ`) vector field."""
 
     def f(t, y):
         return rates(params, t, y, duty, voltage, mode)
@@ -203,11 +231,11 @@ def switching_trajectory(params, y0, duty, voltage, *, dt: float, n_sub: int, n_
     return fixed_step_trajectory(step, y0, dt=dt, n_sub=n_sub, n_save=n_save)
 
 
-def outputs(params: PowertrainParams, t, y, duty, voltage=None, mode="averaged", dt=0.0):
+def outputs(params: PowertrainParams, t, y, duty, voltage=None, mode: Mode = _AVERAGED, dt=0.0):
     """Outputs :data:`OUTPUT_NAMES` at one ``(t, y)`` (``soc`` only with a battery).
 
     The voltages, and the battery current, are those applied over ``[t, t + dt]``; in
-    ``"dq"`` mode the line voltages are the ESC's averaged output. Switching-mode samples
+    :class:`DQ` mode the line voltages are the ESC's averaged output. Switching-mode samples
     taken in step with the carrier see the same carrier phase each time: for mean currents
     over an interval, difference ``charge_drawn_c``.
     """
@@ -215,10 +243,10 @@ def outputs(params: PowertrainParams, t, y, duty, voltage=None, mode="averaged",
     x = y[MOTOR]
     V = supply_voltage(params, y, voltage)
     u = applied_voltage(params, t, y, duty, V, mode, dt)
-    if mode == "dq":
+    if _rotor_frame(mode):
         i = mot.dq_phase_currents(x)
         torque, p_in = mot.dq_torque(m, x), mot.dq_input_power(x, u[0], u[1])
-        v = applied_voltage(params, t, y, duty, V, "averaged")
+        v = applied_voltage(params, t, y, duty, V, _AVERAGED)
     else:
         i = mot.phase_currents(x)
         torque, p_in = mot.electrical_torque(m, x), mot.input_power(x, u[0], u[1])
@@ -248,14 +276,14 @@ def outputs(params: PowertrainParams, t, y, duty, voltage=None, mode="averaged",
     return out
 
 
-def stored_energy(params: PowertrainParams, y: jax.Array, mode: str) -> jax.Array:
+def stored_energy(params: PowertrainParams, y: jax.Array, mode: Mode) -> jax.Array:
     """Magnetic plus kinetic energy (J) of the motor."""
     x = y[MOTOR]
-    magnetic = mot.dq_magnetic_energy if mode == "dq" else mot.magnetic_energy
+    magnetic = mot.dq_magnetic_energy if _rotor_frame(mode) else mot.magnetic_energy
     return magnetic(params.motor, x) + mot.kinetic_energy(params.motor, x)
 
 
-def energy_balance_error(params: PowertrainParams, y0, y1, mode: str) -> jax.Array:
+def energy_balance_error(params: PowertrainParams, y0, y1, mode: Mode) -> jax.Array:
     """``E_in - (copper + friction + load + Delta stored)`` (J) between states ``y0``, ``y1``."""
     d = y1 - y0
     spent = d[E_COPPER] + d[E_FRICTION] + d[E_LOAD]
@@ -289,7 +317,7 @@ def steady_speed(params: PowertrainParams, V, duty) -> jax.Array:
 def _simulate(params, duty, voltage, y0, n_save, dt_save, mode, dt, rtol, atol, max_steps):
     """``dt``: the switching step, or the fixed step of the other modes (``None``: adaptive)."""
     ts = jnp.arange(n_save) * dt_save
-    if mode == "switching":
+    if isinstance(mode, Switching):
         n_sub = round(dt_save / dt)
         ys = switching_trajectory(params, y0, duty, voltage, dt=dt, n_sub=n_sub, n_save=n_save)
     elif dt is not None:
@@ -314,7 +342,7 @@ def _simulate(params, duty, voltage, y0, n_save, dt_save, mode, dt, rtol, atol, 
             max_steps=max_steps,
             throw=False,  # a run cut short by max_steps leaves inf rows; callers check
         ).ys
-    hold = dt if mode == "switching" else 0.0
+    hold = dt if isinstance(mode, Switching) else 0.0
     out = jax.vmap(lambda t, y: outputs(params, t, y, duty, voltage, mode, hold))(ts, ys)
     return out, ys
 
@@ -325,7 +353,7 @@ def simulate_powertrain(
     t_end: float,
     *,
     dt_save: float,
-    mode: str = "averaged",
+    mode: Mode | str = _AVERAGED,
     supply_voltage=None,
     dt: float | None = None,
     y0: jax.Array | None = None,
@@ -338,19 +366,19 @@ def simulate_powertrain(
     ``duty`` is the throttle (modulation index, 0..1). ``supply_voltage`` (V) fixes the supply
     and overrides ``params.battery``; without it the battery drives the ESC. Outputs (see
     :func:`outputs`) are saved every ``dt_save`` seconds from 0 to the last multiple of
-    ``dt_save`` not after ``t_end``; key ``"state"`` holds the saved states. The switching
+    ``dt_save`` not after ``t_end``; key ``"state"`` holds the saved states. ``mode``: a
+    :class:`~uavuq_bayes.physics.esc.Mode` or its name (:func:`mode`). The switching
     mode steps at ``dt`` (default ``1 / (20 f_st)``), which must divide ``dt_save``; the other
     modes are adaptive (diffrax Tsit5 at ``rtol``, ``atol``; ``max_steps``), or, if ``dt`` is
     given, take fixed classical RK4 steps of ``dt_save / ceil(dt_save / dt)`` (at most ``dt``)
-    in a ``lax.scan``. ``"averaged"``, default motor, 12 V, ``dt = 1e-4``: speeds within 3.4e-4
+    in a ``lax.scan``. :class:`Averaged`, default motor, 12 V, ``dt = 1e-4``: speeds within 3.4e-4
     of a tight adaptive solve after the first 50 ms, and a vmapped batch about 15x faster than
     with adaptive steps and 3.9-4.9x faster than with diffrax's fixed-step Tsit5 at the same step
     and accuracy (benchmarks/RESULTS.md).
     Raises ``ValueError`` for an unusable setup.
     Traceable in ``params``, ``duty``, ``supply_voltage`` and ``y0`` (jit, vmap, grad).
     """
-    if mode not in MODES:
-        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    mode = _as_mode(mode)
     if supply_voltage is not None:
         params = dataclasses.replace(params, battery=None)
         voltage = jnp.asarray(supply_voltage, dtype=jnp.float64)
@@ -358,7 +386,7 @@ def simulate_powertrain(
         raise ValueError("give supply_voltage, or params with a battery")
     else:
         voltage = jnp.asarray(jnp.nan)  # unused: the battery sets the voltage
-    if mode == "switching":
+    if isinstance(mode, Switching):
         dt_max = esc_mod.max_switching_dt(params.esc)
         dt = (
             dt_max * esc_mod.MIN_STEPS_PER_CARRIER / SWITCHING_STEPS_PER_CARRIER

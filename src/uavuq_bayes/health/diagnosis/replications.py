@@ -131,15 +131,16 @@ def _simulation_settings(campaign: Campaign) -> Campaign:
 
 
 def hover_state(params: pt.PowertrainParams, duty, soc) -> jax.Array:
-    """A rested cell at ``soc`` driving the motor at its equilibrium (``"dq"`` state): the
-    steady speed at the cell's voltage and the currents that make the current rates zero."""
+    """A rested cell at ``soc`` driving the motor at its equilibrium (a rotor-frame state,
+    :class:`~uavuq_bayes.physics.esc.DQ`): the steady speed at the cell's voltage and the
+    currents that make the current rates zero."""
     y = pt.initial_state(params, soc)
     voltage = pt.supply_voltage(params, y)
     y = y.at[mot.OMEGA_M].set(pt.steady_speed(params, voltage, duty))
     currents = pt.MOTOR.start + mot.I_Q, pt.MOTOR.start + mot.I_D + 1
 
     def current_rates(i):
-        return pt.rates(params, 0.0, y.at[currents[0] : currents[1]].set(i), duty, None, "dq")[
+        return pt.rates(params, 0.0, y.at[currents[0] : currents[1]].set(i), duty, None, pt.DQ())[
             currents[0] : currents[1]
         ]
 
@@ -162,7 +163,7 @@ def _run_fn(campaign: Campaign) -> Callable:
         duty = Jitter(jnp.asarray(campaign.operating_point.duty), rep.jitter_amplitude,
                       rep.freqs, rep.phases, campaign.warmup_s)  # fmt: skip
         solver = campaign.solver
-        kw = dict(mode="dq", solver=solver.name, rtol=rtol, atol=rtol * solver.atol / solver.rtol,
+        kw = dict(mode=pt.DQ(), solver=solver.name, rtol=rtol, atol=rtol * solver.atol / solver.rtol,
                   max_steps=MAX_STEPS)  # fmt: skip
         y0 = hover_state(params, duty(0.0), rep.values["soc_0"])
         # One run through warm-up and horizon, saved over the horizon; onsets count from its start.
