@@ -39,6 +39,7 @@ def write_posterior(path, *, gate_passed: bool, failures=(), rng=None, data_file
         prior={"k_e": k_e_prior, "R_s": r_s_prior},
         observed_data={"speed_rad_s": observed},
         posterior_predictive={"speed_rad_s": predictive},
+        sample_stats={"diverging": np.zeros((2, 100), bool), "energy": rng.normal(0, 1, (2, 100))},
         coords={"test": ["spinup_d030", "spinup_d050"], "time": times},
         dims={"speed_rad_s": ["test", "time"]},
     )

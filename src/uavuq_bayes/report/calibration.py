@@ -64,13 +64,24 @@ def truth_table(idata: az.InferenceData, truth: dict[str, float]) -> pd.DataFram
 
 
 def _tick_labels(values) -> list[str]:
-    """Labels of the ticks ``values`` by :func:`fmt.number`, with as few significant digits as
-    tell them apart exactly (``0.02690, 0.02692``, not ``0.0269, 0.0269``)."""
+    """Labels of the ticks ``values`` with as few digits as tell them apart exactly: fixed point
+    with one number of decimals (``0.02688, 0.02690``; ``0.0, 0.5, 1.0``), or, where
+    :func:`fmt.number` would print a tick in scientific notation, significant digits
+    (``1.225e-04, 1.25e-04``)."""
     values = np.asarray(values, dtype=float)
     step = np.min(np.diff(np.sort(values))) if values.size > 1 else 0.0
-    for digits in range(2, 9):
-        labels = [fmt.number(v, digits) for v in values]
-        if step <= 0 or np.allclose([float(x) for x in labels], values, rtol=0, atol=1e-3 * step):
+
+    def exact(labels):
+        back = [float(x) for x in labels]
+        return step <= 0 or np.allclose(back, values, rtol=0, atol=1e-3 * step)
+
+    size = np.abs(values[values != 0])
+    if size.size and ((size < fmt.FIXED_LOW) | (size >= fmt.FIXED_HIGH)).any():
+        candidates = ([fmt.number(v, d) for v in values] for d in range(2, 9))
+    else:
+        candidates = ([f"{v:.{d}f}" for v in values] for d in range(0, 9))
+    for labels in candidates:
+        if exact(labels):
             return labels
     return labels
 
@@ -121,8 +132,9 @@ def plot_pair_and_energy(idata: az.InferenceData):
     """Pair plot with divergences marked (marginals on the diagonal), then the energy plot."""
     names = parameter_names(idata)
     size = min(1.6 * len(names) + 1.0, 14.0)
+    stats = idata.sample_stats if "sample_stats" in idata.groups() else {}
     axes = az.plot_pair(
-        idata, var_names=names, kind="scatter", divergences=True, marginals=True,
+        idata, var_names=names, kind="scatter", divergences="diverging" in stats, marginals=True,
         figsize=(size, size), scatter_kwargs={"alpha": 0.2}, textsize=8,
     )  # fmt: skip
     axes = np.atleast_2d(axes)
@@ -136,7 +148,7 @@ def plot_pair_and_energy(idata: az.InferenceData):
                 ax.set_yticks([])
             else:
                 _readable_ticks(ax, "y", bins=3)
-    if "sample_stats" in idata.groups() and "energy" in idata.sample_stats:
+    if "energy" in stats:
         ax = az.plot_energy(idata, figsize=(7, 3.2))
         handles, labels = ax.get_legend_handles_labels()
         ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
