@@ -46,6 +46,41 @@ def _battery_like():
     return idata
 
 
+def _motor_pointwise():
+    """Two spin-up tests as flat points (ArviZ's pointwise layout): speed on ``point`` with
+    ``test``/``time_s`` coordinates, current on its own ``current_point`` with prefixed ones."""
+    rng = np.random.default_rng(2)
+    tests = np.repeat(["d030", "d050"], 40)
+    times = np.tile(np.linspace(0, 0.5, 40), 2)
+    speed = np.where(tests == "d030", 50.0, 80.0) * (1 - np.exp(-times / 0.02))
+    current = 2.0 * np.exp(-times / 0.01)
+    idata = az.from_dict(
+        posterior={"k_e": 0.027 + 1e-5 * rng.standard_normal((2, 50))},
+        observed_data={"speed_rad_s": speed, "current_a": current[:60]},
+        posterior_predictive={
+            "speed_rad_s": speed + rng.standard_normal((1, 50, speed.size)),
+            "current_a": current[:60] + 0.01 * rng.standard_normal((1, 50, 60)),
+        },
+        dims={"speed_rad_s": ["point"], "current_a": ["current_point"]},
+    )
+    idata.observed_data = idata.observed_data.assign_coords(
+        test=("point", tests), time_s=("point", times),
+        current_test=("current_point", tests[:60]), current_time_s=("current_point", times[:60]),
+    )  # fmt: skip
+    return idata
+
+
+def test_pointwise_observations_are_split_by_their_test_coordinate_with_time_as_x():
+    coverage = calibration.plot_predictive_bands(_motor_pointwise())
+    axes = _visible_axes(plt.gcf())  # rows: tests; columns: speed, current
+    assert [ax.get_title().split(":")[0] for ax in axes] == ["d030", "d030", "d050", "d050"]
+    assert [ax.get_ylabel() for ax in axes] == ["speed (rad/s)", "current (A)"] * 2
+    assert [len(ax.lines[-1].get_xdata()) for ax in axes] == [40, 40, 40, 20]
+    assert axes[2].get_xlabel() == axes[3].get_xlabel() == "time (s)"
+    np.testing.assert_allclose(axes[2].lines[-1].get_xdata(), np.linspace(0, 0.5, 40))
+    assert list(coverage.index) == ["d030", "d050"]
+
+
 def _visible_axes(fig):
     return [ax for ax in fig.axes if ax.get_visible()]
 

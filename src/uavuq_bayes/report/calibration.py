@@ -213,31 +213,41 @@ def plot_prior_vs_posterior(idata: az.InferenceData, columns: int = 3):
     return fig
 
 
-def _panels(obs) -> list[tuple[str, np.ndarray, np.ndarray]]:
-    """``(experiment, x, flat indices)`` of each experiment of an observed variable: the first
-    of two dimensions (``test``), or a ``experiment`` coordinate along one."""
+def _along(obs, kind: str) -> str | None:
+    """The coordinate of a one-dimensional observed variable that labels each point with its
+    ``kind`` (``experiment``/``test``, ``time_s``): ``kind`` or ``<site>_<kind>``."""
+    for name, coord in obs.coords.items():
+        if name not in obs.dims and coord.dims == obs.dims:
+            if name == kind or str(name).endswith(f"_{kind}"):
+                return str(name)
+    return None
+
+
+def _panels(obs) -> tuple[list[tuple[str, np.ndarray, np.ndarray]], str]:
+    """``(experiment, x, flat indices)`` of each experiment of an observed variable, and the x
+    axis label. Experiments are the first of two dimensions (``test x time``) or, for points
+    on one dimension (ArviZ's pointwise layout), the ``experiment``/``test`` coordinate along
+    it, with the ``time_s`` coordinate as x."""
     values = np.arange(obs.size).reshape(obs.shape)
     if obs.ndim == 2:
         exp_dim, x_dim = obs.dims
         x = np.asarray(obs[x_dim]) if x_dim in obs.coords else np.arange(obs.shape[1])
-        return [(str(label), x, values[k]) for k, label in enumerate(np.asarray(obs[exp_dim]))]
-    if obs.ndim == 1 and "experiment" in obs.coords:
-        labels = np.asarray(obs["experiment"]).astype(str)
-        x_all = np.asarray(obs["time_s"]) if "time_s" in obs.coords else None
-        panels = []
-        for label in dict.fromkeys(labels):
-            sel = np.flatnonzero(labels == label)
-            panels.append((label, x_all[sel] if x_all is not None else np.arange(sel.size), sel))
-        return panels
-    return [("all observations", np.arange(obs.size), values.ravel())]
-
-
-def _x_label(obs) -> str:
-    if obs.ndim == 2:
-        return "time (s)" if obs.dims[1] == "time" else obs.dims[1]
-    if obs.ndim == 1 and "experiment" in obs.coords:
-        return "time (s)" if "time_s" in obs.coords else f"{obs.dims[0]} of the experiment"
-    return f"{obs.dims[0] if obs.dims else 'observation'} (experiments in file order)"
+        label = "time (s)" if x_dim == "time" else str(x_dim)
+        return [(str(e), x, values[k]) for k, e in enumerate(np.asarray(obs[exp_dim]))], label
+    group = (_along(obs, "experiment") or _along(obs, "test")) if obs.ndim == 1 else None
+    if group is None:
+        dim = obs.dims[0] if obs.dims else "observation"
+        return [("all observations", np.arange(obs.size), values.ravel())], (
+            f"{dim} (experiments in file order)"
+        )
+    time = _along(obs, "time_s")
+    labels = np.asarray(obs[group]).astype(str)
+    panels = []
+    for label in dict.fromkeys(labels):
+        sel = np.flatnonzero(labels == label)
+        x = np.asarray(obs[time])[sel] if time else np.arange(sel.size)
+        panels.append((label, x, sel))
+    return panels, "time (s)" if time else f"{obs.dims[0]} of the experiment"
 
 
 def plot_predictive_bands(
@@ -251,7 +261,8 @@ def plot_predictive_bands(
     names = [n for n in observed.data_vars if n in pred]
     if not names:
         return None
-    panels = {name: _panels(observed[name])[:max_panels] for name in names}
+    layout = {name: _panels(observed[name]) for name in names}
+    panels = {name: p[:max_panels] for name, (p, _) in layout.items()}
     n_rows = max(len(p) for p in panels.values())
     fig, axes = plt.subplots(
         n_rows, len(names), figsize=(WIDTH, 2.3 * n_rows + 0.6), squeeze=False,
@@ -275,7 +286,7 @@ def plot_predictive_bands(
             ax.set_ylabel(fmt.column_label(name), fontsize=8)
             ax.tick_params(labelsize=7)
             if row == len(panels[name]) - 1:
-                ax.set_xlabel(_x_label(obs), fontsize=8)
+                ax.set_xlabel(layout[name][1], fontsize=8)
         for row in range(len(panels[name]), n_rows):
             axes[row, col].set_visible(False)
     handles, labels = axes[0, 0].get_legend_handles_labels()
