@@ -55,8 +55,8 @@ def write_posterior(path, *, gate_passed: bool, failures=(), rng=None, data_file
 
 
 def write_forecast(run, rng):
-    """``forecast.nc`` and ``forecast.csv`` through :func:`prognosis.write_forecast`, and a
-    ``charge_left_c`` row as the forecast adds at the profile's end."""
+    """``forecast.nc`` and ``forecast.csv`` through :func:`prognosis.write_forecast`, with
+    ``soc_at_end`` and ``charge_left_c`` rows as the forecast adds them at the profile's end."""
     eod = rng.normal(2100.0, 120.0, 300)
     times = np.linspace(0.0, 3000.0, 50)
     voltage = 4.1 - (1.1 * times / eod[:, None])
@@ -71,11 +71,14 @@ def write_forecast(run, rng):
     )  # fmt: skip
     prognosis.write_forecast(ds, run / "forecast.nc")
     table = pd.read_csv(run / "forecast.csv")
-    charge = rng.normal(800.0, 150.0, 300)
-    q05, median, q95 = np.quantile(charge, [0.05, 0.5, 0.95])
-    extra = pd.DataFrame([{"quantity": "charge_left_c", "mean": charge.mean(), "median": median,
-                           "q05": q05, "q95": q95}])  # fmt: skip
-    pd.concat([table, extra]).to_csv(run / "forecast.csv", index=False, float_format="%.9g")
+    rows = []
+    for name, x in (("soc_at_end", rng.uniform(0.02, 0.2, 300)),
+                    ("charge_left_c", rng.normal(800.0, 150.0, 300))):  # fmt: skip
+        q05, median, q95 = np.quantile(x, [0.05, 0.5, 0.95])
+        rows.append({"quantity": name, "mean": x.mean(), "median": median, "q05": q05, "q95": q95})
+    pd.concat([table, pd.DataFrame(rows)]).to_csv(
+        run / "forecast.csv", index=False, float_format="%.9g"
+    )
 
 
 def write_assessment(run):

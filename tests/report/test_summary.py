@@ -96,6 +96,11 @@ def test_the_first_screen_prints_those_numbers_and_links_each_answer(screen):
     )
     charge = {q.name: q for q in m.others}["charge_left_c"]
     assert f"charge left at the profile's end:** {fmt.number(charge.median)} C" in text
+    soc = {q.name: q for q in m.others}["soc_at_end"]
+    assert (
+        f"state of charge at the profile's end:** {fmt.percent(soc.median)} "
+        f"(90 %: {fmt.percent(soc.q05)}–{fmt.percent(soc.q95)}) — of the samples that complete"
+    ) in text
     assert fmt.percent(mon.false_alarm_measured) in text
     lo, hi = mon.false_alarm_ci95
     assert f"95 %: {fmt.percent(lo)}–{fmt.percent(hi)}" in text

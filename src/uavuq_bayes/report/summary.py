@@ -273,20 +273,24 @@ def _badge(text: str, colour: str) -> str:
 
 
 def _interval(q: Quantity, unit: str) -> str:
+    if math.isnan(q.median):
+        return "none (no sample has a value)"
+    if unit == "%":
+        return f"{fmt.percent(q.median)} (90 %: {fmt.percent(q.q05)}–{fmt.percent(q.q95)})"
     u = f" {unit}" if unit else ""
     return f"{fmt.number(q.median)}{u} (90 %: {fmt.number(q.q05)}–{fmt.number(q.q95)}{u})"
 
 
-# Rows of forecast.csv besides eod_s and p_complete: their label and unit.
+_COMPLETING = "of the samples that complete the profile"
+# Rows of forecast.csv besides eod_s and p_complete (health/prognosis.summary): label, unit
+# ("%": a fraction shown as a percentage) and whose samples they summarise.
 FORECAST_ROWS = {
-    "remaining_s": ("remaining flight time", "s"),
-    "charge_left_c": ("charge left at the profile's end", "C"),
-    "soc_at_end": ("state of charge at the profile's end", ""),
-}
-
-
-def _row_label(name: str) -> tuple[str, str]:
-    return FORECAST_ROWS.get(name, (name.replace("_", " "), ""))
+    "remaining_s": ("remaining flight time", "s", ""),
+    "time_left_at_end_s": ("flight time left at the profile's end", "s",
+                           "negative: EOD before the end"),
+    "charge_left_c": ("charge left at the profile's end", "C", _COMPLETING),
+    "soc_at_end": ("state of charge at the profile's end", "%", _COMPLETING),
+}  # fmt: skip
 
 
 def _mission_md(m: Mission) -> list[str]:
@@ -301,8 +305,8 @@ def _mission_md(m: Mission) -> list[str]:
         f"- **End of discharge:** {_interval(m.eod, 's')}",
     ]
     for q in m.others:
-        label, u = _row_label(q.name)
-        lines.append(f"- **{label}:** {_interval(q, u)}")
+        label, u, whose = FORECAST_ROWS.get(q.name, (q.name.replace("_", " "), "", ""))
+        lines.append(f"- **{label}:** {_interval(q, u)}" + (f" — {whose}" if whose else ""))
     return lines
 
 
