@@ -143,6 +143,10 @@ def plot_pair_and_energy(idata: az.InferenceData):
             if ax is None or ax.figure is None or not ax.get_visible():
                 continue  # arviz removes the upper triangle
             ax.tick_params(labelsize=6)
+            if i == len(axes) - 1:
+                ax.set_xlabel(fmt.with_unit(names[j]), fontsize=7)
+            if j == 0:  # the top-left panel is a marginal: no value axis to name
+                ax.set_ylabel(fmt.with_unit(names[i]) if i > 0 else "", fontsize=7)
             _readable_ticks(ax, "x", bins=3, rotate=True)
             if i == j:
                 ax.set_yticks([])
