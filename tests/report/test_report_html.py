@@ -43,7 +43,7 @@ def test_the_first_screen_prints_the_forecast_csv_numbers(report):
         f"(90 %: {fmt.number(eod['q05'])}–{fmt.number(eod['q95'])} s)"
     ) in first
     charge = rows.loc["charge_left_c"]
-    assert f"charge left at the profile's end: {fmt.number(charge['median'])} C" in first
+    assert f"Charge left at the profile's end: {fmt.number(charge['median'])} C" in first
 
 
 def test_the_first_screen_prints_the_assessment_numbers(report):

@@ -89,16 +89,17 @@ def test_blocked_and_run_on_a_failed_gate_steps_are_named(screen):
 def test_the_first_screen_prints_those_numbers_and_links_each_answer(screen):
     text = summary.markdown(screen)
     m, mon = screen.mission, screen.monitor
-    assert "P(mission completed) = " in text and fmt.percent(m.p_complete) in text
+    verdict = rf"P\(mission completed\) = <span[^>]*>{re.escape(fmt.percent(m.p_complete))}</span>"
+    assert re.search(verdict, text)
     assert (
         f"{fmt.number(m.eod.median)} s (90 %: {fmt.number(m.eod.q05)}–{fmt.number(m.eod.q95)} s)"
         in text
     )
     charge = {q.name: q for q in m.others}["charge_left_c"]
-    assert f"charge left at the profile's end:** {fmt.number(charge.median)} C" in text
+    assert f"Charge left at the profile's end:** {fmt.number(charge.median)} C" in text
     soc = {q.name: q for q in m.others}["soc_at_end"]
     assert (
-        f"state of charge at the profile's end:** {fmt.percent(soc.median)} "
+        f"State of charge at the profile's end:** {fmt.percent(soc.median)} "
         f"(90 %: {fmt.percent(soc.q05)}–{fmt.percent(soc.q95)}) — of the samples that complete"
     ) in text
     assert fmt.percent(mon.false_alarm_measured) in text

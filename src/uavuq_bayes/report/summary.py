@@ -298,14 +298,16 @@ def _mission_md(m: Mission) -> list[str]:
     colour = _GREEN if p >= 0.95 else _RED if p < 0.5 else _AMBER
     lines = [
         f"### [Mission]({'#' + SECTION['forecast']}): will `{m.profile}` complete?",
-        f"- **P(mission completed) = {_badge(fmt.percent(p), colour)}** "
-        f"(EOD after the profile's end at {fmt.number(m.mission_end_s)} s; {m.samples} samples"
-        + (f", forecast from t = {fmt.number(m.t_pred_s)} s" if m.t_pred_s > 0 else "")
+        f"- **P(mission completed) = {_badge(fmt.percent(p), colour)}** (the share of "
+        f"{m.samples} samples whose EOD comes after the profile's end at "
+        f"{fmt.number(m.mission_end_s)} s"
+        + (f"; forecast from t = {fmt.number(m.t_pred_s)} s" if m.t_pred_s > 0 else "")
         + ")",
         f"- **End of discharge:** {_interval(m.eod, 's')}",
     ]
     for q in m.others:
         label, u, whose = FORECAST_ROWS.get(q.name, (q.name.replace("_", " "), "", ""))
+        label = label[:1].upper() + label[1:]
         lines.append(f"- **{label}:** {_interval(q, u)}" + (f" — {whose}" if whose else ""))
     return lines
 
