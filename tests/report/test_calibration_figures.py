@@ -81,6 +81,30 @@ def test_pointwise_observations_are_split_by_their_test_coordinate_with_time_as_
     assert list(coverage.index) == ["d030", "d050"]
 
 
+def test_held_out_points_are_checked_against_their_measured_values_by_test():
+    rng = np.random.default_rng(3)
+    tests = np.repeat(["d030", "d050"], 10)
+    times = np.tile(np.linspace(0.05, 0.45, 10), 2)
+    speed = np.where(tests == "d030", 50.0, 80.0) + 0 * times
+    idata = az.from_dict(
+        posterior={"k_e": 0.027 + 1e-5 * rng.standard_normal((2, 50))},
+        predictions={"speed_rad_s": speed + rng.standard_normal((2, 50, speed.size))},
+        predictions_constant_data={"speed_rad_s": speed + 10.0 * (tests == "d050")},
+        dims={"speed_rad_s": ["point_held_out"]},
+        pred_dims={"speed_rad_s": ["point_held_out"]},
+    )
+    for group in ("predictions", "predictions_constant_data"):
+        idata[group] = idata[group].assign_coords(
+            test=("point_held_out", tests), time_s=("point_held_out", times)
+        )
+    assert calibration.plot_predictive_bands(idata, "posterior_predictive") is None
+    coverage = calibration.plot_predictive_bands(idata, "predictions")
+    assert plt.gcf().get_suptitle() == "posterior predictive at held-out points"
+    # d050's measured values lie 10 sd off its predictions: none inside; d030's inside.
+    assert coverage.iloc[:, 0].tolist()[1] == "0.0 %"
+    assert float(coverage.iloc[:, 0].tolist()[0].removesuffix(" %")) > 50
+
+
 def _visible_axes(fig):
     return [ax for ax in fig.axes if ax.get_visible()]
 

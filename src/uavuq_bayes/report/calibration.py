@@ -254,14 +254,25 @@ def _panels(obs) -> tuple[list[tuple[str, np.ndarray, np.ndarray]], str]:
     return panels, "time (s)" if time else f"{obs.dims[0]} of the experiment"
 
 
+# The predictive groups a fit writes, with the group holding the measured values they are
+# checked against: the fitted points, or the held-out points the likelihood did not see.
+PREDICTIVE_CHECKS = {
+    "prior_predictive": ("observed_data", "prior predictive"),
+    "posterior_predictive": ("observed_data", "posterior predictive"),
+    "predictions": ("predictions_constant_data", "posterior predictive at held-out points"),
+}
+
+
 def plot_predictive_bands(
     idata: az.InferenceData, group: str = "posterior_predictive", max_panels: int = 12
 ) -> pd.DataFrame | None:
-    """Observed data over its 5-95 % predictive band: one panel per experiment (rows) and
-    observed quantity (columns). Returns the share of points inside the band per panel."""
-    if group not in idata.groups() or "observed_data" not in idata.groups():
+    """Measured data over the 5-95 % band of ``group`` (:data:`PREDICTIVE_CHECKS`): one panel
+    per experiment (rows) and observed quantity (columns). Returns the share of points inside
+    the band per panel."""
+    measured, title = PREDICTIVE_CHECKS[group]
+    if group not in idata.groups() or measured not in idata.groups():
         return None
-    pred, observed = idata[group], idata.observed_data
+    pred, observed = idata[group], idata[measured]
     names = [n for n in observed.data_vars if n in pred]
     if not names:
         return None
@@ -295,7 +306,7 @@ def plot_predictive_bands(
             axes[row, col].set_visible(False)
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncols=3, fontsize=9, frameon=False)
-    fig.suptitle(group.replace("_", " "), fontsize=11)
+    fig.suptitle(title, fontsize=11)
     table = pd.DataFrame(coverage).pivot(index="experiment", columns="quantity")
     table = table["inside 90 % band"][names].map(fmt.percent)
     table.columns = [f"{fmt.column_label(str(q))}: inside the 90 % band" for q in table.columns]
