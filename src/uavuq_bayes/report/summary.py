@@ -11,9 +11,9 @@ Three questions, each read from the files the run wrote (nothing is recomputed d
   (per fault and magnitude: detection rate ``1 - missed_detection_rate``, delays, isolation
   accuracy).
 * **Can the calibration be trusted, and what did it learn?** Each ``*_posterior.nc``'s own
-  ``gate_passed``/``gate_failures`` attributes (and ``gate.json`` where it says otherwise), and
-  per parameter the contraction ``1 - var_post / var_prior`` of its prior and posterior draws
-  in the same file (Betancourt 2018, "Calibrating model-based inferences").
+  ``gate_passed``/``gate_failures`` attributes (noting where ``gate.json`` records another
+  verdict), and per parameter the contraction ``1 - var_post / var_prior`` of its prior and
+  posterior draws in the same file (Betancourt 2018, "Calibrating model-based inferences").
 
 ``manifest.json``'s ``blocked_by`` / ``ran_on_failed_gate`` records say which steps did not run,
 or ran anyway, because a fit failed its gate. :func:`read` gathers all of it; :func:`markdown`
@@ -342,7 +342,8 @@ def _fit_md(fit: Fit) -> list[str]:
         gate = _badge("Diagnostics gate passed", _GREEN)
     else:
         gate = _badge("Diagnostics gate FAILED", _RED)
-    anchor = f"{fit.component.title()}-model"
+    # The calibration notebook's heading of this file: "## <Fit id> model".
+    anchor = f"{fit.file.removesuffix('_posterior.nc').title()}-model"
     lines = [f"- **[{fit.component.title()}](#{anchor})** (`{fit.file}`): {gate}"]
     if fit.failures:
         shown = "; ".join(fit.failures[:4]) + (
@@ -351,7 +352,7 @@ def _fit_md(fit: Fit) -> list[str]:
         lines.append(f"  — {shown}")
     if fit.gate_json_disagrees:
         lines.append(
-            "  — gate.json of this run says otherwise: the file was replaced after the fit"
+            "  — the run's gate.json records another verdict; the verdict above is the file's own"
         )
     return lines
 
