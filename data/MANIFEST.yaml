@@ -175,6 +175,18 @@ files:
     eod_true_s: 2223.9827
     current_convention: current_a[k] is applied over (time_s[k-1], time_s[k]]
     sha256: b4f7f90f59e75bd28e3c174a84c2262f93e16286b4bb4a7988ebebf945fab0e1
+  mission_survey_ecker2015.csv:
+    kind: mission
+    generator: mission_survey.csv with power_w times 0.074013158, rounded to 1 uW (uavuq_bayes.datagen.pybamm.scaled_mission)
+    parameter_set: Ecker2015
+    power_scale: 0.074013158
+    sha256: 6f3f4ab37226c2fe89b57cc6267ac5492d1cb2fd763b23b6afef963a56f6dd85
+  mission_survey_marquis2019.csv:
+    kind: mission
+    generator: mission_survey.csv with power_w times 0.322397053, rounded to 1 uW (uavuq_bayes.datagen.pybamm.scaled_mission)
+    parameter_set: Marquis2019
+    power_scale: 0.322397053
+    sha256: 17e708399dc3cde5d6718668fae4ce08253a4aaa87ad36b2d92f67b2fdae7d66
   motor_spinup_a_d030.csv:
     kind: motor
     motor: a
@@ -471,3 +483,431 @@ files:
     sampling: speed_rad_s and current_a at time_s[k] are means over (time_s[k-1], time_s[k]] (encoder
       count, averaging DAQ); current_a is the DC supply current; row 0 is the motor at rest
     sha256: 2241d80093059c803207f4971a6e2035715c2f6ad6bf14139b1337afa5004ada
+  pybamm_ecker2015_cc_1c.csv:
+    kind: battery
+    generator: pybamm DFN, constant load segments stepped by IDAKLU to the cut-off event (uavuq_bayes.datagen.pybamm.simulate)
+    versions:
+      pybamm: 26.10.1.1
+      pybammsolvers: 0.11.1
+      casadi: 3.8.1
+      numpy: 2.4.6
+    model:
+      name: pybamm.lithium_ion.DFN
+      options:
+        thermal: lumped
+      mesh: PyBaMM default var_pts
+    parameter_set: Ecker2015
+    chemistry: NMC/graphite, Kokam SLPB 75106100
+    cell:
+      nominal_capacity_ah: 0.15625
+      lower_cut_off_v: 2.5
+      upper_cut_off_v: 4.2
+      ambient_temperature_c: 25.0
+      capacity_between_cut_offs_ah: 0.171001
+      initial_soc: 1.0
+    solver:
+      name: IDAKLUSolver
+      rtol: 1.0e-06
+      atol: 1.0e-08
+    load:
+      kind: constant current
+      c_rate: 1.0
+      current_a: 0.15625
+    sampled_every_s: 1.0
+    measurement_noise:
+      sigma_i: 0.01
+      sigma_v: 0.004
+      sigma_t: 0.1
+      unit: V, A, degC; Gaussian, iid
+    seed:
+      sensor_noise: numpy.random.default_rng(32)
+    current_convention: current_a[k] is the mean current over (time_s[k-1], time_s[k]]; row 0 is the cell
+      at rest before the test (current 0, its open-circuit voltage)
+    cut_off_crossing_s: 3918.6631
+    sha256: 019cd2bb6b6cb0160e51beb523d497cafb6355e493034ccc6ed22f4c38734a43
+  pybamm_ecker2015_cc_2c.csv:
+    kind: battery
+    generator: pybamm DFN, constant load segments stepped by IDAKLU to the cut-off event (uavuq_bayes.datagen.pybamm.simulate)
+    versions:
+      pybamm: 26.10.1.1
+      pybammsolvers: 0.11.1
+      casadi: 3.8.1
+      numpy: 2.4.6
+    model:
+      name: pybamm.lithium_ion.DFN
+      options:
+        thermal: lumped
+      mesh: PyBaMM default var_pts
+    parameter_set: Ecker2015
+    chemistry: NMC/graphite, Kokam SLPB 75106100
+    cell:
+      nominal_capacity_ah: 0.15625
+      lower_cut_off_v: 2.5
+      upper_cut_off_v: 4.2
+      ambient_temperature_c: 25.0
+      capacity_between_cut_offs_ah: 0.171001
+      initial_soc: 1.0
+    solver:
+      name: IDAKLUSolver
+      rtol: 1.0e-06
+      atol: 1.0e-08
+    load:
+      kind: constant current
+      c_rate: 2.0
+      current_a: 0.3125
+    sampled_every_s: 1.0
+    measurement_noise:
+      sigma_i: 0.01
+      sigma_v: 0.004
+      sigma_t: 0.1
+      unit: V, A, degC; Gaussian, iid
+    seed:
+      sensor_noise: numpy.random.default_rng(33)
+    current_convention: current_a[k] is the mean current over (time_s[k-1], time_s[k]]; row 0 is the cell
+      at rest before the test (current 0, its open-circuit voltage)
+    cut_off_crossing_s: 1948.6216
+    sha256: e841d25ed17d79f6f8f5a4226d8cf6d84026b98148c140ff90c0d42853355fe1
+  pybamm_ecker2015_flight.csv:
+    kind: flight
+    generator: pybamm DFN, constant load segments stepped by IDAKLU to the cut-off event (uavuq_bayes.datagen.pybamm.simulate)
+    versions:
+      pybamm: 26.10.1.1
+      pybammsolvers: 0.11.1
+      casadi: 3.8.1
+      numpy: 2.4.6
+    model:
+      name: pybamm.lithium_ion.DFN
+      options:
+        thermal: lumped
+      mesh: PyBaMM default var_pts
+    parameter_set: Ecker2015
+    chemistry: NMC/graphite, Kokam SLPB 75106100
+    cell:
+      nominal_capacity_ah: 0.15625
+      lower_cut_off_v: 2.5
+      upper_cut_off_v: 4.2
+      ambient_temperature_c: 25.0
+      capacity_between_cut_offs_ah: 0.171001
+      initial_soc: 1.0
+    solver:
+      name: IDAKLUSolver
+      rtol: 1.0e-06
+      atol: 1.0e-08
+    load:
+      kind: power (PyBaMM power operating mode); the last row's power held until cut-off
+      mission: mission_survey_ecker2015.csv
+      power_scale: 0.074013158
+      power_scale_from: nominal capacity (C) / 7600 C (BatteryParams().q_mobile, the cell mission_survey.csv
+        is planned for)
+    sampled_every_s: 1.0
+    measurement_noise:
+      sigma_i: 0.01
+      sigma_v: 0.004
+      unit: V, A, degC; Gaussian, iid
+    seed:
+      sensor_noise: numpy.random.default_rng(35)
+    current_convention: current_a[k] is the mean current over (time_s[k-1], time_s[k]]; row 0 is the cell
+      at rest before the test (current 0, its open-circuit voltage)
+    eod_true_s: 2873.003
+    sha256: e1dd9f1fc24c6eb74d6207b04e0c5c7f62529b44443dee43b60e5fd647864a43
+  pybamm_ecker2015_ocv.csv:
+    kind: battery
+    generator: pybamm DFN, constant load segments stepped by IDAKLU to the cut-off event (uavuq_bayes.datagen.pybamm.simulate)
+    versions:
+      pybamm: 26.10.1.1
+      pybammsolvers: 0.11.1
+      casadi: 3.8.1
+      numpy: 2.4.6
+    model:
+      name: pybamm.lithium_ion.DFN
+      options:
+        thermal: lumped
+      mesh: PyBaMM default var_pts
+    parameter_set: Ecker2015
+    chemistry: NMC/graphite, Kokam SLPB 75106100
+    cell:
+      nominal_capacity_ah: 0.15625
+      lower_cut_off_v: 2.5
+      upper_cut_off_v: 4.2
+      ambient_temperature_c: 25.0
+      capacity_between_cut_offs_ah: 0.171001
+      initial_soc: 1.0
+    solver:
+      name: IDAKLUSolver
+      rtol: 1.0e-06
+      atol: 1.0e-08
+    load:
+      kind: constant current, low rate (the open-circuit-voltage test)
+      c_rate: 0.05
+      current_a: 0.0078125
+    sampled_every_s: 10.0
+    measurement_noise:
+      sigma_i: 0.01
+      sigma_v: 0.004
+      sigma_t: 0.1
+      unit: V, A, degC; Gaussian, iid
+    seed:
+      sensor_noise: numpy.random.default_rng(31)
+    current_convention: current_a[k] is the mean current over (time_s[k-1], time_s[k]]; row 0 is the cell
+      at rest before the test (current 0, its open-circuit voltage)
+    cut_off_crossing_s: 78775.8015
+    sha256: 8aec9aba1ce0cade4701aaa36cdc877cb99727c22aa73824781660d9508c1981
+  pybamm_ecker2015_pulses.csv:
+    kind: battery
+    generator: pybamm DFN, constant load segments stepped by IDAKLU to the cut-off event (uavuq_bayes.datagen.pybamm.simulate)
+    versions:
+      pybamm: 26.10.1.1
+      pybammsolvers: 0.11.1
+      casadi: 3.8.1
+      numpy: 2.4.6
+    model:
+      name: pybamm.lithium_ion.DFN
+      options:
+        thermal: lumped
+      mesh: PyBaMM default var_pts
+    parameter_set: Ecker2015
+    chemistry: NMC/graphite, Kokam SLPB 75106100
+    cell:
+      nominal_capacity_ah: 0.15625
+      lower_cut_off_v: 2.5
+      upper_cut_off_v: 4.2
+      ambient_temperature_c: 25.0
+      capacity_between_cut_offs_ah: 0.171001
+      initial_soc: 1.0
+    solver:
+      name: IDAKLUSolver
+      rtol: 1.0e-06
+      atol: 1.0e-08
+    load:
+      kind: pulse train with rests, repeated to cut-off
+      c_rate: 1.0
+      current_a: 0.15625
+      pulse_s: 360.0
+      rest_s: 1800.0
+      pulse_charge_fraction_of_rating: 0.1
+    sampled_every_s: 1.0
+    measurement_noise:
+      sigma_i: 0.01
+      sigma_v: 0.004
+      sigma_t: 0.1
+      unit: V, A, degC; Gaussian, iid
+    seed:
+      sensor_noise: numpy.random.default_rng(34)
+    current_convention: current_a[k] is the mean current over (time_s[k-1], time_s[k]]; row 0 is the cell
+      at rest before the test (current 0, its open-circuit voltage)
+    cut_off_crossing_s: 21918.6647
+    sha256: 56cf90d293d5a7452bd8c304ff234b94afe045504cdb84ac20fdd124e431d7ae
+  pybamm_marquis2019_cc_1c.csv:
+    kind: battery
+    generator: pybamm DFN, constant load segments stepped by IDAKLU to the cut-off event (uavuq_bayes.datagen.pybamm.simulate)
+    versions:
+      pybamm: 26.10.1.1
+      pybammsolvers: 0.11.1
+      casadi: 3.8.1
+      numpy: 2.4.6
+    model:
+      name: pybamm.lithium_ion.DFN
+      options:
+        thermal: lumped
+      mesh: PyBaMM default var_pts
+    parameter_set: Marquis2019
+    chemistry: LiCoO2/graphite, Kokam SLPB78205130H
+    cell:
+      nominal_capacity_ah: 0.680616
+      lower_cut_off_v: 3.105
+      upper_cut_off_v: 4.1
+      ambient_temperature_c: 25.0
+      capacity_between_cut_offs_ah: 0.87284
+      initial_soc: 1.0
+    solver:
+      name: IDAKLUSolver
+      rtol: 1.0e-06
+      atol: 1.0e-08
+    load:
+      kind: constant current
+      c_rate: 1.0
+      current_a: 0.680616
+    sampled_every_s: 1.0
+    measurement_noise:
+      sigma_i: 0.01
+      sigma_v: 0.004
+      sigma_t: 0.1
+      unit: V, A, degC; Gaussian, iid
+    seed:
+      sensor_noise: numpy.random.default_rng(22)
+    current_convention: current_a[k] is the mean current over (time_s[k-1], time_s[k]]; row 0 is the cell
+      at rest before the test (current 0, its open-circuit voltage)
+    cut_off_crossing_s: 4518.7207
+    sha256: d5744fba51f0de7d627b64fa0d86c2f306ae1ece7d5adf9ee031d19f788046bc
+  pybamm_marquis2019_cc_2c.csv:
+    kind: battery
+    generator: pybamm DFN, constant load segments stepped by IDAKLU to the cut-off event (uavuq_bayes.datagen.pybamm.simulate)
+    versions:
+      pybamm: 26.10.1.1
+      pybammsolvers: 0.11.1
+      casadi: 3.8.1
+      numpy: 2.4.6
+    model:
+      name: pybamm.lithium_ion.DFN
+      options:
+        thermal: lumped
+      mesh: PyBaMM default var_pts
+    parameter_set: Marquis2019
+    chemistry: LiCoO2/graphite, Kokam SLPB78205130H
+    cell:
+      nominal_capacity_ah: 0.680616
+      lower_cut_off_v: 3.105
+      upper_cut_off_v: 4.1
+      ambient_temperature_c: 25.0
+      capacity_between_cut_offs_ah: 0.87284
+      initial_soc: 1.0
+    solver:
+      name: IDAKLUSolver
+      rtol: 1.0e-06
+      atol: 1.0e-08
+    load:
+      kind: constant current
+      c_rate: 2.0
+      current_a: 1.361232
+    sampled_every_s: 1.0
+    measurement_noise:
+      sigma_i: 0.01
+      sigma_v: 0.004
+      sigma_t: 0.1
+      unit: V, A, degC; Gaussian, iid
+    seed:
+      sensor_noise: numpy.random.default_rng(23)
+    current_convention: current_a[k] is the mean current over (time_s[k-1], time_s[k]]; row 0 is the cell
+      at rest before the test (current 0, its open-circuit voltage)
+    cut_off_crossing_s: 2217.3257
+    sha256: 7fa8df24d977f0d12bf85c63ae2b88d8b34002f13fbb3d4c63095b0808079abb
+  pybamm_marquis2019_flight.csv:
+    kind: flight
+    generator: pybamm DFN, constant load segments stepped by IDAKLU to the cut-off event (uavuq_bayes.datagen.pybamm.simulate)
+    versions:
+      pybamm: 26.10.1.1
+      pybammsolvers: 0.11.1
+      casadi: 3.8.1
+      numpy: 2.4.6
+    model:
+      name: pybamm.lithium_ion.DFN
+      options:
+        thermal: lumped
+      mesh: PyBaMM default var_pts
+    parameter_set: Marquis2019
+    chemistry: LiCoO2/graphite, Kokam SLPB78205130H
+    cell:
+      nominal_capacity_ah: 0.680616
+      lower_cut_off_v: 3.105
+      upper_cut_off_v: 4.1
+      ambient_temperature_c: 25.0
+      capacity_between_cut_offs_ah: 0.87284
+      initial_soc: 1.0
+    solver:
+      name: IDAKLUSolver
+      rtol: 1.0e-06
+      atol: 1.0e-08
+    load:
+      kind: power (PyBaMM power operating mode); the last row's power held until cut-off
+      mission: mission_survey_marquis2019.csv
+      power_scale: 0.322397053
+      power_scale_from: nominal capacity (C) / 7600 C (BatteryParams().q_mobile, the cell mission_survey.csv
+        is planned for)
+    sampled_every_s: 1.0
+    measurement_noise:
+      sigma_i: 0.01
+      sigma_v: 0.004
+      unit: V, A, degC; Gaussian, iid
+    seed:
+      sensor_noise: numpy.random.default_rng(25)
+    current_convention: current_a[k] is the mean current over (time_s[k-1], time_s[k]]; row 0 is the cell
+      at rest before the test (current 0, its open-circuit voltage)
+    eod_true_s: 3199.3473
+    sha256: a5f4809af6b76d42d73a0a090d10bc468f2b257308ac1432b1a0f5e25e22a1ed
+  pybamm_marquis2019_ocv.csv:
+    kind: battery
+    generator: pybamm DFN, constant load segments stepped by IDAKLU to the cut-off event (uavuq_bayes.datagen.pybamm.simulate)
+    versions:
+      pybamm: 26.10.1.1
+      pybammsolvers: 0.11.1
+      casadi: 3.8.1
+      numpy: 2.4.6
+    model:
+      name: pybamm.lithium_ion.DFN
+      options:
+        thermal: lumped
+      mesh: PyBaMM default var_pts
+    parameter_set: Marquis2019
+    chemistry: LiCoO2/graphite, Kokam SLPB78205130H
+    cell:
+      nominal_capacity_ah: 0.680616
+      lower_cut_off_v: 3.105
+      upper_cut_off_v: 4.1
+      ambient_temperature_c: 25.0
+      capacity_between_cut_offs_ah: 0.87284
+      initial_soc: 1.0
+    solver:
+      name: IDAKLUSolver
+      rtol: 1.0e-06
+      atol: 1.0e-08
+    load:
+      kind: constant current, low rate (the open-circuit-voltage test)
+      c_rate: 0.05
+      current_a: 0.0340308
+    sampled_every_s: 10.0
+    measurement_noise:
+      sigma_i: 0.01
+      sigma_v: 0.004
+      sigma_t: 0.1
+      unit: V, A, degC; Gaussian, iid
+    seed:
+      sensor_noise: numpy.random.default_rng(21)
+    current_convention: current_a[k] is the mean current over (time_s[k-1], time_s[k]]; row 0 is the cell
+      at rest before the test (current 0, its open-circuit voltage)
+    cut_off_crossing_s: 92218.6089
+    sha256: 30a3babbb5e02e5d89d372f24259d91e5558f6e37ab0dc7a2836e417d06cd673
+  pybamm_marquis2019_pulses.csv:
+    kind: battery
+    generator: pybamm DFN, constant load segments stepped by IDAKLU to the cut-off event (uavuq_bayes.datagen.pybamm.simulate)
+    versions:
+      pybamm: 26.10.1.1
+      pybammsolvers: 0.11.1
+      casadi: 3.8.1
+      numpy: 2.4.6
+    model:
+      name: pybamm.lithium_ion.DFN
+      options:
+        thermal: lumped
+      mesh: PyBaMM default var_pts
+    parameter_set: Marquis2019
+    chemistry: LiCoO2/graphite, Kokam SLPB78205130H
+    cell:
+      nominal_capacity_ah: 0.680616
+      lower_cut_off_v: 3.105
+      upper_cut_off_v: 4.1
+      ambient_temperature_c: 25.0
+      capacity_between_cut_offs_ah: 0.87284
+      initial_soc: 1.0
+    solver:
+      name: IDAKLUSolver
+      rtol: 1.0e-06
+      atol: 1.0e-08
+    load:
+      kind: pulse train with rests, repeated to cut-off
+      c_rate: 1.0
+      current_a: 0.680616
+      pulse_s: 360.0
+      rest_s: 1800.0
+      pulse_charge_fraction_of_rating: 0.1
+    sampled_every_s: 1.0
+    measurement_noise:
+      sigma_i: 0.01
+      sigma_v: 0.004
+      sigma_t: 0.1
+      unit: V, A, degC; Gaussian, iid
+    seed:
+      sensor_noise: numpy.random.default_rng(24)
+    current_convention: current_a[k] is the mean current over (time_s[k-1], time_s[k]]; row 0 is the cell
+      at rest before the test (current 0, its open-circuit voltage)
+    cut_off_crossing_s: 26119.971
+    sha256: 5fd1a8c467ed0ef24a8031d5d518e2209da8bf5f7958047f1cdff13bfbdd39ee

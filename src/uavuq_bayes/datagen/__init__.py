@@ -31,6 +31,7 @@ from uavuq_bayes.datagen.battery import (
 from uavuq_bayes.datagen.common import MANIFEST, Generated, sha256
 from uavuq_bayes.datagen.flight import flight_files
 from uavuq_bayes.datagen.motor import spin_up_files
+from uavuq_bayes.datagen.pybamm import pybamm_files
 
 __all__ = [
     "BATTERY_PROCESS_NOISE", "BATTERY_SENSOR_NOISE", "BATTERY_TRUTH", "GENERATORS", "Generated",
@@ -43,6 +44,7 @@ GENERATORS: dict[str, Callable[[Path], list[Generated]]] = {
     "battery": battery_files,
     "motor": lambda data_dir: spin_up_files(),
     "flight": flight_files,
+    "pybamm": pybamm_files,
 }
 
 
