@@ -9,12 +9,20 @@ the model's own ``Minimum voltage [V]`` event. The load is a sequence of constan
 current, or a power for the flight), each integrated by IDAKLU from the state the previous one
 left, so a change of load falls exactly on a sample time.
 
+The tests (C-rates of the parameter set's nominal capacity): ``ocv``, C/20 sampled every 10 s
+(a day long: 1 Hz would give some 90 000 rows); ``cc_1c`` and ``cc_2c``; ``pulses``, 1C for
+6 min (a tenth of the rating) then 30 min of rest (the voltage then moves by about 1 mV
+over the rest's last 10 min), repeated to cut-off. The flight flies the survey mission with its
+power scaled by the cell's rated charge over the 7600 C of the cell the mission is planned for
+(``BatteryParams().q_mobile``): the C-rates of the plan stay those it has on the project's cell,
+a datasheet rating is what a user knows of a new cell, and the scale needs no model.
+
 Sampling follows :mod:`uavuq_bayes.datagen.battery`: row ``k`` is the state at ``time_s[k]``;
 ``current_a[k]`` is the mean current over ``(time_s[k-1], time_s[k]]`` (the coulomb counter's
 increment over the interval, so the logged charge is the charge drawn); row 0 is the cell at
 rest before the test (no current, its open-circuit voltage). The last row is the last sample
-time before the cut-off crossing. Gaussian sensor noise (:data:`BATTERY_SENSOR_NOISE`) is added
-from a seeded ``numpy.random.default_rng``.
+time at or before the cut-off crossing. Gaussian sensor noise (:data:`BATTERY_SENSOR_NOISE`) is
+added from a seeded ``numpy.random.default_rng``.
 """
 
 from __future__ import annotations
