@@ -79,6 +79,13 @@ def relaxed(points: ocv.OcvPoints) -> ocv.OcvPoints:
     )  # fmt: skip
 
 
+def curve_sd(fit: ocv.OcvPosterior, points: ocv.OcvPoints, cov: np.ndarray) -> float:
+    """Median over the points of the posterior sd (mV) of the OCV curve (the coefficients
+    themselves are confounded: the Redlich–Kister terms span a constant, as U_0p does)."""
+    X, _ = ocv.design(relaxed(points), fit.window, fit.terms, fit.negative)
+    return 1e3 * float(np.median(np.sqrt(np.einsum("ij,jk,ik->i", X, cov, X))))
+
+
 def main() -> None:
     rows, truth_rows = [], []
     start = time.perf_counter()
@@ -101,6 +108,9 @@ def main() -> None:
             f"{1e3 * np.sqrt(np.mean(error[middle] ** 2)):.1f}",
             f"{1e3 * np.max(np.abs(error)):.0f}",
             f"{1e3 * fit.mean[1]:.1f} +- {1e3 * sd[1]:.1f}", f"{1e3 * fit.sigma_v:.1f}",
+            f"{fit.residual_lag1:.3f}",
+            f"{curve_sd(fit, points, fit.cov):.2f} / "
+            f"{curve_sd(fit, points, fit.as_prior().cov):.2f}",
         ])  # fmt: skip
     for k, parameter_set in enumerate((*CELLS.values(), "Prada2013")):
         points = truth_points(parameter_set, seed=100 + k)
@@ -115,7 +125,7 @@ def main() -> None:
     print(table(
         ["cell", "points", "relaxed", "K", "x_empty", "rms all (mV)", "rms relaxed (mV)",
          "held-out (mV)", "vs true OCV rms (mV)", "same, 5-95 % (mV)", "max (mV)", "eta (mV)",
-         "sigma (mV)"], rows,
+         "sigma (mV)", "residual lag-1 rho", "OCV sd iid / inflated (mV)"], rows,
     ))  # fmt: skip
     print("\nThe representation alone: fitted to the true equilibrium OCV plus 4 mV noise\n")
     print(table(["parameter set", "K", "x_empty", "rms (mV)", "held-out (mV)"], truth_rows))

@@ -48,6 +48,9 @@ def test_the_posterior_mean_as_cell_parameters_gives_the_fitted_curve():
     points, _ = default_cell_points(eta_v=0.0, seed=2)
     fit = ocv.posterior(points, ocv.Window(0.4, 0.97), terms=8)
     params = fit.params()
+    assert params.q_mobile == points.capacity_c
+    q = params.q_max * (params.x_p_max - params.x_p_min)  # charge across the window
+    assert np.isclose(q, points.capacity_c)
     x_p = jnp.asarray(fit.window.x_p(points.charge_c, points.capacity_c))
     state = jnp.zeros((8, x_p.size)).at[bat.Q_S_P].set(x_p * params.q_s_max)
     state = state.at[bat.Q_S_N].set((1.0 - x_p) * params.q_s_max).at[bat.T_B].set(298.15)
@@ -55,3 +58,13 @@ def test_the_posterior_mean_as_cell_parameters_gives_the_fitted_curve():
     relaxed = ocv.OcvPoints(points.charge_c, points.voltage_v, points.temperature_k,
                             np.zeros_like(points.loaded), points.capacity_c)  # fmt: skip
     assert np.allclose(np.asarray(v_up - v_un), fit.predict(relaxed), atol=1e-9)
+
+
+def test_a_misfit_curve_widens_the_next_stages_prior_and_noise_does_not():
+    points, _ = default_cell_points(eta_v=0.0, seed=3)
+    window = ocv.Window(0.4, 0.97)
+    good, poor = ocv.posterior(points, window, 13), ocv.posterior(points, window, 2)
+    assert good.correlation_inflation < 1.5
+    assert poor.correlation_inflation > 10.0
+    assert np.allclose(poor.as_prior().cov, poor.correlation_inflation * poor.cov)
+    assert np.allclose(poor.as_prior(correlated_residuals=False).cov, poor.cov)

@@ -146,6 +146,8 @@ class OcvPosterior:
     scale: np.ndarray
     a: float
     b: float
+    residual_lag1: float = 0.0
+    capacity_c: float | None = None
     negative: BatteryParams = field(default_factory=BatteryParams)
 
     @property
@@ -158,8 +160,19 @@ class OcvPosterior:
         """Marginal covariance of ``theta`` (a Student-t's): the next stage's prior."""
         return self.b / (self.a - 1.0) * self.scale
 
-    def as_prior(self) -> GaussianPrior:
-        return GaussianPrior(self.mean, self.cov)
+    @property
+    def correlation_inflation(self) -> float:
+        """``n / n_eff = (1 + rho) / (1 - rho)`` of AR(1) residuals of lag-1 correlation ``rho``
+        (1 if ``rho <= 0``): how much the iid likelihood understates the variance of ``theta``
+        when the residuals are a smooth misfit rather than noise."""
+        rho = min(max(self.residual_lag1, 0.0), 0.999)
+        return (1.0 + rho) / (1.0 - rho)
+
+    def as_prior(self, *, correlated_residuals: bool = True) -> GaussianPrior:
+        """The next stage's prior: ``N(mean, cov)``, the covariance widened by
+        :attr:`correlation_inflation` unless ``correlated_residuals`` is False."""
+        factor = self.correlation_inflation if correlated_residuals else 1.0
+        return GaussianPrior(self.mean, factor * self.cov)
 
     def predict(self, points: OcvPoints) -> np.ndarray:
         """Posterior-mean voltage (V) at ``points``."""
@@ -167,13 +180,16 @@ class OcvPosterior:
         return points.voltage_v - target + X @ self.mean
 
     def params(self, base: BatteryParams | None = None):
-        """``base`` with the posterior-mean ``U_0p`` and ``A_p`` (J/mol)."""
+        """``base`` with the posterior-mean ``U_0p`` and ``A_p`` (J/mol), the window, and
+        ``q_mobile`` the low-rate test's charge (the window spans it: ``q_mobile = q_max
+        (x_n_max - x_n_min)`` with ``x_n = 1 - x_p``)."""
         import dataclasses
 
         base = base or BatteryParams()
+        q_mobile = base.q_mobile if self.capacity_c is None else self.capacity_c
         return dataclasses.replace(
             base, U_0p=float(self.mean[0]), A_p=FARADAY * self.mean[2:],
-            x_p_max=self.window.x_empty, x_n_max=1.0 - self.window.x_full,
+            x_p_max=self.window.x_empty, x_n_max=1.0 - self.window.x_full, q_mobile=q_mobile,
         )  # fmt: skip
 
 
@@ -201,7 +217,10 @@ def posterior(
     residual = t @ t + prior.mean @ precision0 @ prior.mean - mean @ precision @ mean
     a = a0 + 0.5 * t.size
     b = b0 + 0.5 * max(float(residual), 0.0)
-    return OcvPosterior(window, terms, mean, scale, a, b, negative)
+    e = (t - X @ mean)[np.argsort(points.charge_c, kind="stable")]
+    e = e - e.mean()
+    lag1 = float(e[1:] @ e[:-1] / (e @ e)) if e.size > 2 and e @ e > 0 else 0.0
+    return OcvPosterior(window, terms, mean, scale, a, b, lag1, points.capacity_c, negative)
 
 
 def rms_mv(fit: OcvPosterior, points: OcvPoints) -> float:
