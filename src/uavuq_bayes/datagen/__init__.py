@@ -4,11 +4,13 @@
 generator of :data:`GENERATORS` with its fixed seed and rewrites the files and the manifest; the
 same package versions give the same bytes. Each manifest entry records the generator and its
 version, the true parameters, the noise, the seed and the file's SHA-256, so a reader can check a
-file against its recipe. The generators need the ``data`` extra (progpy).
+file against its recipe. The generators need the ``data`` extra (progpy, PyBaMM).
 
 - :mod:`.battery`: progpy discharges of the true cell (2 A, 4 A, a step profile);
 - :mod:`.flight`: a progpy flight of the same cell through the shipped survey mission;
-- :mod:`.motor`: spin-up tests by the switching-level powertrain.
+- :mod:`.motor`: spin-up tests by the switching-level powertrain;
+- :mod:`.pybamm`: bench tests and a flight of two real-cell parameter sets by PyBaMM's DFN
+  (``Marquis2019``, ``Ecker2015``), cells the fit's model did not make.
 """
 
 from __future__ import annotations
@@ -35,8 +37,8 @@ from uavuq_bayes.datagen.pybamm import pybamm_files
 
 __all__ = [
     "BATTERY_PROCESS_NOISE", "BATTERY_SENSOR_NOISE", "BATTERY_TRUTH", "GENERATORS", "Generated",
-    "MANIFEST", "battery_files", "flight_files", "progpy_discharge", "progpy_flight", "sha256",
-    "spin_up_files", "write_all",
+    "MANIFEST", "battery_files", "flight_files", "progpy_discharge", "progpy_flight", "pybamm_files",
+    "sha256", "spin_up_files", "write_all",
 ]  # fmt: skip
 
 # kind -> generator(data_dir): the items it makes (a generator may read inputs from data_dir).
