@@ -1,11 +1,14 @@
 """Characterisation data: load CSV or Parquet into validated frames (the measure space).
 
 Columns carry their unit (DESIGN.md): battery ``time_s, current_a, voltage_v[,
-temperature_c]``, motor ``time_s, duty, supply_voltage_v, speed_rad_s[, current_a]``. A file
-is refused with one :class:`~uavuq_bayes.errors.InputError` line naming the file, the row
-(1-based, header not counted) and the column for a missing column, a value that is not a
-finite number, time that does not strictly increase, or a value no sensor of that kind
-produces (a cell voltage outside 0-5 V, a duty cycle outside 0-1).
+temperature_c]``, motor ``time_s, duty, supply_voltage_v, speed_rad_s[, current_a]``. The
+pandera schema of each kind (:func:`schema`) is the one authority on what a file may hold:
+every column present as a finite number, time strictly increasing, each value within the range
+a sensor of that kind gives (a cell voltage within 0-5 V, a duty cycle within 0-1), at least
+two rows, and a battery file that discharges somewhere (positive current). It validates lazily,
+and a refused file gets one :class:`~uavuq_bayes.errors.InputError` line built from its first
+failure: file, row, column, value and the rule broken. Rows count data rows, 1-based, the
+header not counted (row 1 is the first line after the header).
 
 Sampling convention: row ``k`` is an instantaneous sample at ``time_s[k]``; an input column
 (``current_a`` of a battery, ``duty`` of a motor) holds its value over ``(time_s[k-1],
@@ -14,6 +17,7 @@ time_s[k]]``, as a data logger that records the set-point it has just applied.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -50,13 +54,37 @@ MOTOR_COLUMNS = (
 )
 KINDS = {"battery": BATTERY_COLUMNS, "motor": MOTOR_COLUMNS}
 
+# Check names (pandera's failure cases carry them): the rule each states.
+FINITE = "is not a finite number"
+INCREASING = "time must strictly increase"
+TWO_ROWS = "needs at least two rows"
+DISCHARGES = "column 'current_a': no row discharges the cell (all <= 0; positive is discharge)"
+
+
+def _checks(column: Column) -> list[pa.Check]:
+    checks = [pa.Check(np.isfinite, name=FINITE)]
+    if column.name == "time_s":
+        checks.append(pa.Check(lambda s: s.diff().fillna(1.0) > 0, name=INCREASING))
+    else:
+        checks.append(
+            pa.Check.in_range(
+                column.low,
+                column.high,
+                error=f"outside the range a {column.meaning} sensor gives "
+                f"[{column.low:g}, {column.high:g}]",
+            )
+        )
+    return checks
+
 
 def schema(kind: str) -> pa.DataFrameSchema:
     """The pandera schema of a ``kind`` of data file (``"battery"`` or ``"motor"``)."""
+    if kind not in KINDS:
+        raise InputError(f"unknown data kind {kind!r} (known: {', '.join(KINDS)})")
     columns = {
         c.name: pa.Column(
             float,
-            checks=None if c.name == "time_s" else pa.Check.in_range(c.low, c.high),
+            checks=_checks(c),
             required=c.required,
             nullable=False,
             coerce=True,
@@ -64,7 +92,15 @@ def schema(kind: str) -> pa.DataFrameSchema:
         )
         for c in KINDS[kind]
     }
-    return pa.DataFrameSchema(columns, strict=False)
+    checks = [pa.Check(lambda df: len(df) >= 2, name=TWO_ROWS)]
+    if kind == "battery":
+        checks.append(
+            pa.Check(
+                lambda df: "current_a" not in df or bool((df["current_a"] > 0).any()),
+                name=DISCHARGES,
+            )
+        )
+    return pa.DataFrameSchema(columns, checks=checks, strict=False)
 
 
 def read_table(path: str | Path) -> pd.DataFrame:
@@ -82,41 +118,56 @@ def read_table(path: str | Path) -> pd.DataFrame:
         raise InputError(f"{path}: not a readable table ({err})".replace("\n", " ")) from None
 
 
+def _show(value) -> str:
+    """A value as the user wrote it: numbers with ``%g``, text quoted (never ``np.float64``)."""
+    if isinstance(value, (int, float, np.number)) and not isinstance(value, bool):
+        return f"{float(value):g}"
+    return repr(str(value))
+
+
+# Which failure to name first within a row: the value itself, then the rules about it.
+_ORDER = {"column_in_dataframe": 0, "coerce_dtype": 1, "not_nullable": 1, FINITE: 2}
+
+
+def _rank(case: dict) -> tuple:
+    index = case["index"]
+    row = -1 if index is None or (isinstance(index, float) and math.isnan(index)) else int(index)
+    check = str(case["check"])
+    kind = next((rank for key, rank in _ORDER.items() if check.startswith(key)), 3)
+    return (kind != 0, row, kind)
+
+
+def _message(case: dict, frame: pd.DataFrame, source: str) -> str:
+    check, column, value = str(case["check"]), case["column"], case["failure_case"]
+    if check == "column_in_dataframe":
+        return f"{source}: missing column {value!r}"
+    if check in (TWO_ROWS, DISCHARGES):
+        return f"{source}: {check}" + (f", has {len(frame)}" if check == TWO_ROWS else "")
+    k = int(case["index"])
+    where = f"{source}: row {k + 1}: column {column!r}"
+    if check == INCREASING:
+        before, now = (float(frame[column].iloc[j]) for j in (k - 1, k))
+        what = "repeats" if now == before else "goes back from"
+        return f"{where}: time {what} {before:g} s (to {now:g} s); it must strictly increase"
+    if check.startswith(("coerce_dtype", "not_nullable", "dtype")) or check == FINITE:
+        return f"{where}: {_show(frame[column].iloc[k])} is not a finite number"
+    return f"{where}: {_show(value)} is {check}"
+
+
 def validate(frame: pd.DataFrame, kind: str, source: str) -> pd.DataFrame:
     """Check ``frame`` against the ``kind`` schema; return it with float columns, in order."""
     if kind not in KINDS:
         raise InputError(f"{source}: unknown data kind {kind!r} (known: {', '.join(KINDS)})")
-    for column in KINDS[kind]:
-        if column.required and column.name not in frame.columns:
-            raise InputError(f"{source}: missing column {column.name!r}")
-    present = [c for c in KINDS[kind] if c.name in frame.columns]
-    for column in present:
-        values = pd.to_numeric(frame[column.name], errors="coerce").to_numpy(dtype=float)
-        bad = np.flatnonzero(~np.isfinite(values))
-        if bad.size:
-            raise InputError(
-                f"{source}: row {bad[0] + 1}: column {column.name!r}: "
-                f"{frame[column.name].iloc[bad[0]]!r} is not a finite number"
-            )
-        out = np.flatnonzero((values < column.low) | (values > column.high))
-        if out.size:
-            raise InputError(
-                f"{source}: row {out[0] + 1}: column {column.name!r}: {values[out[0]]:g} is "
-                f"outside the range a {column.meaning} sensor gives [{column.low:g}, {column.high:g}]"
-            )
-    if len(frame) < 2:
-        raise InputError(f"{source}: needs at least two rows, has {len(frame)}")
-    time = frame["time_s"].to_numpy(dtype=float)
-    back = np.flatnonzero(np.diff(time) <= 0)
-    if back.size:
-        k = back[0] + 1
-        what = "repeats" if time[k] == time[k - 1] else "goes back from"
-        raise InputError(
-            f"{source}: row {k + 1}: column 'time_s': time {what} {time[k - 1]:g} s "
-            f"(to {time[k]:g} s); it must strictly increase"
-        )
-    # The schema restates the checks above for the record (and coerces to float).
-    return schema(kind).validate(frame[[c.name for c in present]].reset_index(drop=True))
+    names = [c.name for c in KINDS[kind] if c.name in frame.columns]
+    frame = frame.reset_index(drop=True)
+    try:
+        valid = schema(kind).validate(frame, lazy=True)
+    except pa.errors.SchemaErrors as err:
+        cases = err.failure_cases.to_dict("records")
+        # A rule run on a column that failed to parse fails with a TypeError: name the value.
+        cases = [c for c in cases if "TypeError(" not in str(c["failure_case"])] or cases
+        raise InputError(_message(min(cases, key=_rank), frame, source)) from None
+    return valid[names]
 
 
 def load(path: str | Path, kind: str) -> pd.DataFrame:
