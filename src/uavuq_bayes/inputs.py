@@ -6,6 +6,12 @@ discharge) at time ``t`` (s) and terminal voltage ``v`` (V). A power demand ``P`
 lagged voltages are states, Appendix A), this is an explicit and exact solution of ``P = v i``,
 evaluated at every solver stage rather than lagged by one step.
 
+Loads draw from the cell; they do not charge it. A negative current and a negative power are
+both refused: the model has no charger (no constant-voltage phase that stops at full charge, no
+limit on the charges above their full-cell values), so a charging load would run the cell past
+full without complaint. The cell-dependent upper limits (what a cell can deliver at all) are
+:func:`uavuq_bayes.solve.load_limits`; :func:`limit_violation` finds the first value above them.
+
 Piecewise loads hold each value until the next breakpoint (zero-order hold, as a flight
 controller's set-point schedule does); their breakpoints are handed to the step-size controller
 so the integrator steps onto each jump instead of smearing it.
@@ -100,8 +106,12 @@ def piecewise(times, values, kind: str = "current", source: str = "load schedule
             f"{source}: row {back[0] + 2}: time {times[back[0] + 1]:g} s does not increase "
             f"(previous {times[back[0]]:g} s)"
         )
-    if kind == "power" and np.any(values < 0):
-        raise InputError(f"{source}: power must be non-negative (the model has no charger)")
+    negative = np.flatnonzero(values < 0)
+    if negative.size:
+        raise InputError(
+            f"{source}: row {negative[0] + 1}: {kind} {values[negative[0]]:g} is negative; "
+            "loads must be non-negative (the model has no charger)"
+        )
     return Piecewise(jnp.asarray(times), jnp.asarray(values), kind)
 
 
@@ -125,6 +135,25 @@ def read_profile(path: str | Path) -> Piecewise:
     return piecewise(times, values, kinds[0], source=str(path))
 
 
+def limit_violation(load: Load, max_current: float, max_power: float):
+    """The first value of ``load`` above ``max_current`` (A) or ``max_power`` (W), as
+    ``(where, value, unit, limit)`` with ``where`` ``""`` or ``": row k"`` (data rows, 1-based);
+    ``None`` if there is none."""
+    if isinstance(load, Piecewise):
+        values, kind = np.asarray(load.values), load.kind
+    else:
+        values, kind = (
+            np.asarray([load.value]),
+            "power" if isinstance(load, ConstantPower) else "current",
+        )
+    limit, unit = (max_power, "W") if kind == "power" else (max_current, "A")
+    above = np.flatnonzero(values > limit)
+    if not above.size:
+        return None
+    where = f": row {above[0] + 1}" if isinstance(load, Piecewise) else ""
+    return where, float(values[above[0]]), unit, limit
+
+
 def parse_load(spec: str) -> Load:
     """Parse a load given on the command line.
 
@@ -138,8 +167,10 @@ def parse_load(spec: str) -> Load:
             raise InputError(f"load {spec!r}: {number!r} is not a number") from None
         if not math.isfinite(value):
             raise InputError(f"load {spec!r}: value must be finite")
-        if kind == "power" and value < 0:
-            raise InputError(f"load {spec!r}: power must be non-negative")
+        if value < 0:
+            raise InputError(
+                f"load {spec!r}: {kind} must be non-negative (the model has no charger)"
+            )
         return ConstantCurrent(value) if kind == "current" else ConstantPower(value)
     if sep and not Path(spec).exists():
         raise InputError(

@@ -27,6 +27,7 @@ import optimistix as optx
 from uavuq_bayes.physics import battery as bat
 
 T_MAX = 36_000.0  # s, default horizon of an EOD search: 10 h, beyond any UAV discharge
+EMPTY_FRACTION = 1e-3  # surface mole fraction below which an electrode counts as exhausted
 
 SOLVERS: dict[str, type[diffrax.AbstractSolver]] = {
     "tsit5": diffrax.Tsit5,
@@ -140,6 +141,14 @@ def _eod_condition(t, x, args):
     return bat.voltage(params, x) - params.V_EOD
 
 
+def _empty_condition(t, x, args):
+    """Positive while both electrodes' surfaces hold charge; past zero the model's logarithms
+    (A.6) diverge and the solver would crawl to its step limit."""
+    params, _ = args
+    x_sp, x_sn = x[bat.Q_S_P] / params.q_s_max, x[bat.Q_S_N] / params.q_s_max
+    return jnp.minimum(x_sn, 1.0 - x_sp) - EMPTY_FRACTION
+
+
 def simulate_battery(
     params: bat.BatteryParams,
     load,
@@ -157,7 +166,9 @@ def simulate_battery(
     """Discharge a cell under ``load``, saving every ``dt`` seconds.
 
     Stops at ``t_end`` or, with ``until_eod``, at the end-of-discharge crossing ``V = V_EOD``,
-    whichever comes first (``t_end=None`` with ``until_eod`` runs to EOD).
+    whichever comes first (``t_end=None`` with ``until_eod`` runs to EOD). Without
+    ``until_eod`` the event is the cell running empty (an electrode surface within
+    :data:`EMPTY_FRACTION` of exhaustion), beyond which the model is not defined.
     """
     if t_end is None:
         if not until_eod:
@@ -171,7 +182,7 @@ def simulate_battery(
         t_end,
         args=(params, load),
         saveat=jnp.arange(n) * dt,
-        event=_eod_condition if until_eod else None,
+        event=_eod_condition if until_eod else _empty_condition,
         solver=solver,
         rtol=rtol,
         atol=atol,
@@ -231,6 +242,87 @@ def eod_times(
     return jax.vmap(one, in_axes=(0, None if x0 is None else 0))(samples, x0)
 
 
+def load_limits(params: bat.BatteryParams) -> tuple[float, float]:
+    """``(I_max, P_max)`` (A, W): the most current and power the cell can deliver at all.
+
+    A full cell behind its Ohmic resistance ``R_o`` (A.7) delivers at most its short-circuit
+    current ``V_full / R_o`` and at most ``V_full^2 / (4 R_o)`` (matched load); the
+    overpotentials only lower both. A load beyond them asks for a cell the model is not.
+    """
+    v_full = float(bat.voltage(params, bat.initial_state(params)))
+    r_o = float(params.R_o)
+    return v_full / r_o, v_full**2 / (4.0 * r_o)
+
+
+def check_load(params: bat.BatteryParams, load, source: str = "load") -> None:
+    """Refuse a load beyond :func:`load_limits` of ``params``, naming the row and the limit."""
+    from uavuq_bayes.errors import InputError
+    from uavuq_bayes.inputs import limit_violation
+
+    i_max, p_max = load_limits(params)
+    found = limit_violation(load, i_max, p_max)
+    if found is not None:
+        where, value, unit, limit = found
+        what, bound = (
+            ("current", "short-circuit current") if unit == "A" else ("power", "matched-load power")
+        )
+        raise InputError(
+            f"{source}{where}: {what} {value:g} {unit} is more than the cell can deliver "
+            f"(at most {limit:.4g} {unit}, its {bound} at full charge)"
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class EarlyStop:
+    """Why a discharge ended before it was asked to: at ``t_s`` (s), for ``reason``."""
+
+    t_s: float
+    reason: str
+
+    def message(self) -> str:
+        return f"stopped at {self.t_s:.1f} s: {self.reason}"
+
+
+def early_stop(
+    params: bat.BatteryParams,
+    sol: Solution,
+    t_end: float,
+    *,
+    until_eod: bool,
+    max_steps: int,
+    horizon: bool = False,
+) -> EarlyStop | None:
+    """Why ``sol`` ended before ``t_end`` (s), or without the EOD it was run to; ``None`` if
+    it ran as asked. ``horizon``: ``t_end`` was the search horizon, not the user's time."""
+    valid = jnp.isfinite(sol.ts)
+    t_final = float(jnp.max(jnp.where(valid, sol.ts, -jnp.inf)))
+    if bool(sol.event_happened):
+        if until_eod:
+            return None
+        v = float(bat.voltage(params, sol.y_final))
+        return EarlyStop(
+            t_final, f"the cell is empty (electrode surface charge exhausted, {v:.2f} V), "
+            f"before the {t_end:g} s asked",
+        )  # fmt: skip
+    if t_final >= t_end * (1.0 - 1e-12):
+        if not until_eod:
+            return None
+        limit = f"the {t_end:g} s search horizon" if horizon else f"--t-end {t_end:g} s"
+        return EarlyStop(t_final, f"end of discharge not reached by {limit}")
+    x = sol.y_final
+    x_sp, x_sn = x[bat.Q_S_P] / params.q_s_max, x[bat.Q_S_N] / params.q_s_max
+    if not bool(jnp.all(jnp.isfinite(x))):
+        reason = "the state left the range the model is valid for"
+    elif float(x_sn) < EMPTY_FRACTION or float(x_sp) > 1.0 - EMPTY_FRACTION:
+        v = float(bat.voltage(params, x))
+        reason = f"the cell is empty (electrode surface charge exhausted, {v:.2f} V)"
+    elif int(sol.num_steps) >= max_steps:
+        reason = f"the solver's step limit ({max_steps} steps)"
+    else:
+        reason = "the solver failed"
+    return EarlyStop(t_final, f"{reason}, before the {t_end:g} s asked")
+
+
 def battery_trajectory(
     params: bat.BatteryParams,
     load,
@@ -242,10 +334,15 @@ def battery_trajectory(
 ) -> dict[str, jax.Array]:
     """Named outputs of :func:`simulate_battery`, with the EOD crossing as the last sample.
 
-    Returns ``time_s, current_a, voltage_v, temperature_c, soc`` (arrays) and ``eod_s``
-    (``inf`` if EOD was not reached).
+    Returns ``time_s, current_a, voltage_v, temperature_c, soc`` (arrays), ``eod_s``
+    (``inf`` if EOD was not reached) and ``stop``, an :class:`EarlyStop` when the discharge
+    ended before ``t_end`` or without the EOD asked for (else ``None``).
     """
     sol = simulate_battery(params, load, t_end, dt=dt, until_eod=until_eod, **kw)
+    stop = early_stop(
+        params, sol, T_MAX if t_end is None else t_end, until_eod=until_eod,
+        max_steps=kw.get("max_steps", 100_000), horizon=t_end is None,
+    )  # fmt: skip
     # Without an event the appended final time repeats the last grid time: drop the repeat.
     keep = sol.valid & jnp.concatenate([jnp.diff(sol.ts) != 0, jnp.array([True])])
     ts, ys = sol.ts[keep], sol.ys[keep]
@@ -256,5 +353,6 @@ def battery_trajectory(
         "voltage_v": v,
         "temperature_c": jax.vmap(bat.temperature_c)(ys),
         "soc": jax.vmap(lambda x: bat.state_of_charge(params, x))(ys),
-        "eod_s": sol.t_event,
+        "eod_s": sol.t_event if until_eod else jnp.inf,
+        "stop": stop,
     }
