@@ -87,3 +87,148 @@ def test_bad_profile_exits_2_and_names_the_row(tmp_path):
     assert result.exit_code == 2
     assert "row 2" in result.output and str(profile) in result.output
     assert not out.exists()
+
+
+def _one_line_exit_2(result, *needles):
+    assert result.exit_code == 2, result.output
+    assert len(result.output.strip().splitlines()) == 1, result.output
+    for needle in needles:
+        assert needle in result.output
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--out", "{tmp}/a.csv", "--plot", "{tmp}/a.csv"], "the same file as --out"),
+        (["--out", "{tmp}/folder", "--force"], "is a folder, not a file"),
+        (["--out", "{tmp}/file.txt/a.csv"], "is not a folder"),
+    ],
+)
+def test_clashing_or_impossible_output_paths_exit_2_before_any_work(tmp_path, args, message):
+    (tmp_path / "folder").mkdir()
+    (tmp_path / "file.txt").write_text("x")
+    before = sorted(tmp_path.iterdir())
+    result = runner.invoke(
+        app,
+        ["simulate", "battery", "--load", "current:2", "--t-end", "10"]
+        + [a.format(tmp=tmp_path) for a in args],
+    )
+    _one_line_exit_2(result, message)
+    assert sorted(tmp_path.iterdir()) == before
+
+
+def test_forecast_whose_summary_csv_would_be_its_own_out_exits_2(tmp_path):
+    out = tmp_path / "f.csv"
+    result = runner.invoke(
+        app,
+        ["forecast", "eod", "--posterior", "absent.nc", "--profile", "data/mission_survey.csv",
+         "--out", str(out)],
+    )  # fmt: skip
+    _one_line_exit_2(result, str(out), "the same file as --out")
+
+
+def test_a_failing_plot_leaves_no_trajectory_either(tmp_path, monkeypatch):
+    from uavuq_bayes.report import figures
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("no plot today")
+
+    monkeypatch.setattr(figures, "plot_battery_trajectory", broken)
+    result = runner.invoke(
+        app,
+        ["simulate", "battery", "--load", "current:2", "--t-end", "10",
+         "--out", str(tmp_path / "new" / "a.csv"), "--plot", str(tmp_path / "new" / "a.png")],
+    )  # fmt: skip
+    assert result.exit_code == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("load", "message"),
+    [
+        ("current:1e9", "current 1e+09 A is more than the cell can deliver (at most 35.76 A"),
+        ("power:1000", "power 1000 W is more than the cell can deliver (at most 37.47 W"),
+        ("current:-2", "current must be non-negative (the model has no charger)"),
+        ("power:-5", "power must be non-negative (the model has no charger)"),
+    ],
+)
+def test_loads_the_cell_cannot_deliver_or_that_charge_it_exit_2(tmp_path, load, message):
+    out = tmp_path / "a.csv"
+    result = runner.invoke(
+        app, ["simulate", "battery", "--load", load, "--t-end", "10", "--out", str(out)]
+    )
+    _one_line_exit_2(result, message)
+    assert not out.exists()
+
+
+def test_a_profile_row_beyond_the_cell_names_the_row_and_the_limit(tmp_path):
+    profile = tmp_path / "p.csv"
+    profile.write_text("time_s,current_a\n0,2\n10,1e6\n20,2\n")
+    result = runner.invoke(
+        app, ["simulate", "battery", "--load", str(profile), "--t-end", "30", "--out", "x.csv"]
+    )
+    _one_line_exit_2(result, f"{profile}: row 2: current 1e+06 A", "at most 35.76 A")
+    negative = tmp_path / "n.csv"
+    negative.write_text("time_s,power_w\n0,2\n10,-3\n")
+    result = runner.invoke(
+        app, ["simulate", "battery", "--load", str(negative), "--t-end", "30", "--out", "x.csv"]
+    )
+    _one_line_exit_2(result, f"{negative}: row 2: power -3 is negative")
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["simulate", "battery", "--load", "current:2", "--t-end", "inf", "--out", "x.csv"],
+        ["simulate", "battery", "--load", "current:2", "--t-end", "nan", "--out", "x.csv"],
+        ["simulate", "battery", "--load", "current:2", "--until-eod", "--dt", "1e-6", "--out",
+         "x.csv"],
+        ["simulate", "powertrain", "--voltage", "11", "--duty", "0.5", "--t-end", "inf", "--out",
+         "x.csv"],
+    ],
+)  # fmt: skip
+def test_non_finite_or_endless_times_exit_2(args):
+    result = runner.invoke(app, args)
+    _one_line_exit_2(result)
+    assert "np.float64" not in result.output
+
+
+def test_a_discharge_that_stops_early_says_where_and_why(tmp_path):
+    empty = runner.invoke(
+        app, ["simulate", "battery", "--load", "current:2", "--t-end", "5000", "--dt", "50",
+              "--out", str(tmp_path / "a.csv")],
+    )  # fmt: skip
+    assert empty.exit_code == 0, empty.output
+    assert "uavuq: stopped at 36" in empty.stderr and "the cell is empty" in empty.stderr
+    assert "before the 5000 s asked" in empty.stderr
+    never = runner.invoke(
+        app, ["simulate", "battery", "--load", "current:0", "--until-eod", "--dt", "50",
+              "--out", str(tmp_path / "b.csv")],
+    )  # fmt: skip
+    assert never.exit_code == 0, never.output
+    assert "end of discharge not reached by the 36000 s search horizon" in never.stderr
+
+
+def test_version_and_one_line_usage_errors():
+    version = runner.invoke(app, ["--version"])
+    assert version.exit_code == 0 and version.output.startswith("uavuq 0.")
+    for args, needle in [
+        (["fit", "battery", "--bogus"], "No such option: --bogus"),
+        (["fit", "battery", "--out", "x.nc"], "Missing option '--data'"),
+        (["simulate", "battery", "--load", "current:1", "--dt", "abc", "--out", "x"], "--dt"),
+        (["no-such-command"], "No such command"),
+    ]:
+        result = runner.invoke(app, args)
+        _one_line_exit_2(result, "uavuq: error:", needle)
+        assert "╭" not in result.output
+
+
+def test_uncertainty_table_fits_a_100_column_terminal():
+    from uavuq_bayes.uncertainty import taxonomy
+
+    result = runner.invoke(app, ["uncertainty", "list"])
+    assert result.exit_code == 0
+    lines = result.output.splitlines()
+    assert max(map(len, lines)) <= 100
+    for q in taxonomy.select():
+        assert any(line.startswith(q.name + " ") for line in lines), q.name

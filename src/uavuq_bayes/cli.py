@@ -2,36 +2,164 @@
 
 Commands are thin: parse, call the library, write atomically. Exit codes (DESIGN.md): 0
 success; 2 bad input or usage (one line on stderr naming the file, row or key, nothing
-written); 3 results written but the inference diagnostics gate failed; 1 anything unexpected.
+written); 3 results written but the inference diagnostics gate failed; 1 anything unexpected;
+130 interrupted (Ctrl-C: one line, no partial output).
+
+Every output path of a command is planned and checked before any work (:class:`io.Outputs`),
+and the outputs are renamed into place together at the end.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import math
+import os
+import signal
 import sys
+import threading
 from pathlib import Path
 
 import typer
+from typer.core import TyperGroup
+
+try:  # typer vendors its own click; its commands raise that click's exceptions
+    from typer._click import exceptions as click_errors
+except ImportError:  # pragma: no cover - typer releases that use click itself
+    from click import exceptions as click_errors
 
 from uavuq_bayes.errors import InputError
 
+EXIT_BAD_INPUT = 2
+EXIT_GATE_FAILED = 3
+EXIT_INTERRUPTED = 130
+MAX_ROWS = 1_000_000  # rows of a simulated trajectory: beyond, raise --dt
+
+
+def _interrupted() -> None:
+    """End the process at once on Ctrl-C: remove temporaries, say so, exit 130.
+
+    ``os._exit`` skips the interpreter's teardown, where XLA's threads were torn down under
+    running work (exit 139); nothing is left to flush but the two streams.
+    """
+    from uavuq_bayes import io
+
+    io.discard_pending()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    start = b"\n" if os.isatty(2) else b""  # end a progress line on a terminal
+    os.write(2, start + b"uavuq: interrupted; no partial output was left\n")
+    os._exit(EXIT_INTERRUPTED)
+
+
+@contextlib.contextmanager
+def _interrupts_end_the_process():
+    """While a command runs, SIGINT ends the process within moments (:func:`_interrupted`).
+
+    Python runs signal handlers only between bytecodes of the main thread, so a handler would
+    wait for a compiled JAX computation to return (minutes in a fit). The C-level handler also
+    writes the signal's number to a wake-up pipe, which a watcher thread reads: it acts while
+    the main thread is still inside XLA.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    read_fd, write_fd = os.pipe()
+    os.set_blocking(write_fd, False)
+    done = threading.Event()
+
+    def watch():
+        while not done.is_set():
+            data = os.read(read_fd, 64)
+            if done.is_set() or not data:
+                return
+            if signal.SIGINT in data:
+                _interrupted()
+
+    previous_handler = signal.signal(signal.SIGINT, lambda signum, frame: None)
+    previous_fd = signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
+    watcher = threading.Thread(target=watch, name="uavuq-interrupt", daemon=True)
+    watcher.start()
+    try:
+        yield
+    finally:
+        done.set()
+        signal.set_wakeup_fd(previous_fd)
+        signal.signal(signal.SIGINT, previous_handler)
+        os.write(write_fd, b"\0")
+        watcher.join()
+        os.close(read_fd)
+        os.close(write_fd)
+
+
+class _Commands(TyperGroup):
+    """Typer's command group with one-line usage errors and Ctrl-C ending the process."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        try:
+            with _interrupts_end_the_process():
+                code = super().main(
+                    args, prog_name or "uavuq", complete_var, standalone_mode=False, **extra
+                )
+        except click_errors.NoArgsIsHelpError as err:  # the help is printed already
+            code = err.exit_code
+        except click_errors.UsageError as err:
+            where = f"{err.ctx.command_path}: " if err.ctx is not None else ""
+            hint = " (see --help)" if err.ctx is not None else ""
+            typer.echo(f"uavuq: error: {where}{err.format_message()}{hint}", err=True)
+            code = EXIT_BAD_INPUT
+        except click_errors.ClickException as err:
+            typer.echo(f"uavuq: error: {err.format_message()}", err=True)
+            code = err.exit_code
+        except typer.Abort:
+            typer.echo("uavuq: aborted", err=True)
+            code = 1
+        code = code if isinstance(code, int) else 0
+        if standalone_mode:
+            sys.exit(code)
+        return code
+
+
+def _version(value: bool) -> None:
+    if value:
+        from uavuq_bayes import __version__
+
+        typer.echo(f"uavuq {__version__}")
+        raise typer.Exit()
+
+
 app = typer.Typer(
+    cls=_Commands,
     help="Bayesian uncertainty quantification for small-UAV electric powertrains.",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
 )
+
+
+@app.callback()
+def _options(
+    version: bool = typer.Option(
+        False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
+    ),
+) -> None:
+    """Bayesian uncertainty quantification for small-UAV electric powertrains."""
+
+
 simulate_app = typer.Typer(help="Simulate the physics models.", no_args_is_help=True)
 app.add_typer(simulate_app, name="simulate")
-
-EXIT_BAD_INPUT = 2
-EXIT_GATE_FAILED = 3
 
 
 def fail(message: str) -> typer.Exit:
     """Print one line to stderr and return the exit-2 exception to raise."""
     typer.echo(f"uavuq: error: {message}", err=True)
     return typer.Exit(EXIT_BAD_INPUT)
+
+
+def note(message: str) -> None:
+    """One line on stderr about how a command went (an early stop, a limit reached)."""
+    typer.echo(f"uavuq: {message}", err=True)
 
 
 def handles_input_errors(command):
@@ -45,6 +173,20 @@ def handles_input_errors(command):
             raise fail(str(err)) from None
 
     return wrapper
+
+
+def _positive_finite(name: str, value: float | None) -> None:
+    if value is not None and not (math.isfinite(value) and value > 0):
+        raise InputError(f"{name} must be a positive finite number, got {value:g}")
+
+
+def _check_rows(t_end: float, dt: float) -> None:
+    rows = t_end / dt + 1
+    if rows > MAX_ROWS:
+        raise InputError(
+            f"--t-end {t_end:g} s at --dt {dt:g} s gives {rows:.3g} rows; at most {MAX_ROWS} "
+            "(raise --dt)"
+        )
 
 
 def read_params_file(path: Path | None, section: str) -> dict:
@@ -97,40 +239,48 @@ def simulate_battery(
     plot: Path | None = typer.Option(None, help="PNG of voltage, current and temperature."),
     force: bool = typer.Option(False, help="Overwrite existing outputs."),
 ) -> None:
-    """Discharge one cell under a load and write time_s,current_a,voltage_v,temperature_c."""
-    from uavuq_bayes import inputs, io
+    """Discharge one cell under a load and write time_s,current_a,voltage_v,temperature_c.
+
+    A load the cell cannot deliver, or a charging one, is refused; a discharge that ends before
+    it was asked to (the cell empty, the solver's step limit, no EOD with --until-eod) says on
+    stderr where and why.
+    """
+    from uavuq_bayes import inputs, io, solve
     from uavuq_bayes.physics import battery as bat
 
     if t_end is None and not until_eod:
         raise InputError("give --t-end S or --until-eod")
-    if not dt > 0 or (t_end is not None and not t_end > 0):
-        raise InputError("--dt and --t-end must be positive")
-    cell = bat.validate(
-        build_params(bat.BatteryParams, read_params_file(params, "battery"), str(params)),
-        str(params or "defaults"),
-    )
-    the_load = inputs.parse_load(load)
-    io.check_writable(out, force)
+    _positive_finite("--dt", dt)
+    _positive_finite("--t-end", t_end)
+    _check_rows(solve.T_MAX if t_end is None else t_end, dt)
+    with io.Outputs(force) as outputs:
+        outputs.add(out, "--out")
+        if plot is not None:
+            outputs.add(plot, "--plot")
+        cell = bat.validate(
+            build_params(bat.BatteryParams, read_params_file(params, "battery"), str(params)),
+            str(params or "defaults"),
+        )
+        the_load = inputs.parse_load(load)
+        solve.check_load(cell, the_load, load if Path(load).is_file() else f"load {load!r}")
+
+        import numpy as np
+        import pandas as pd
+
+        result = solve.battery_trajectory(cell, the_load, t_end, dt=dt, until_eod=until_eod)
+        eod = float(result.pop("eod_s"))
+        stop = result.pop("stop")
+        frame = pd.DataFrame({k: np.asarray(v) for k, v in result.items()})
+        outputs.write(out, lambda tmp: frame.to_csv(tmp, index=False, float_format="%.9g"))
+        if plot is not None:
+            from uavuq_bayes.report.figures import plot_battery_trajectory
+
+            outputs.write(plot, lambda tmp: plot_battery_trajectory(frame, tmp, eod_s=eod))
+    if stop is not None:
+        note(stop.message())
+    eod_note = f", end of discharge at {eod:.1f} s" if math.isfinite(eod) else ""
+    typer.echo(f"wrote {out} ({len(frame)} rows{eod_note})")
     if plot is not None:
-        io.check_writable(plot, force)
-
-    import math
-
-    import numpy as np
-    import pandas as pd
-
-    from uavuq_bayes.solve import battery_trajectory
-
-    result = battery_trajectory(cell, the_load, t_end, dt=dt, until_eod=until_eod)
-    eod = float(result.pop("eod_s"))
-    frame = pd.DataFrame({k: np.asarray(v) for k, v in result.items()})
-    io.atomic_write(out, lambda tmp: frame.to_csv(tmp, index=False, float_format="%.9g"), force)
-    note = f", end of discharge at {eod:.1f} s" if math.isfinite(eod) else ""
-    typer.echo(f"wrote {out} ({len(frame)} rows{note})")
-    if plot is not None:
-        from uavuq_bayes.report.figures import plot_battery_trajectory
-
-        io.atomic_write(plot, lambda tmp: plot_battery_trajectory(frame, tmp, eod_s=eod), force)
         typer.echo(f"wrote {plot}")
 
 
@@ -209,57 +359,58 @@ def simulate_powertrain(
 
     if (voltage is None) == (not battery):
         raise InputError("give exactly one of --voltage V or --battery")
-    if voltage is not None and not voltage > 0:
-        raise InputError(f"--voltage must be positive, got {voltage:g}")
+    _positive_finite("--voltage", voltage)
     if not 0.0 <= duty <= 1.0:
         raise InputError(f"--duty must lie in [0, 1], got {duty:g}")
-    if not t_end > 0:
-        raise InputError(f"--t-end must be positive, got {t_end:g}")
+    _positive_finite("--t-end", t_end)
     if mode not in pt.MODES:
         raise InputError(f"--mode must be one of {', '.join(pt.MODES)}, got {mode!r}")
-    the_params = read_powertrain_params(params, with_battery=battery)
-    dt_max = esc.max_switching_dt(the_params.esc)
-    if dt is None:
-        dt = dt_max / 2.0 if mode == "switching" else 1e-4
-    if not 0 < dt <= t_end:
-        raise InputError(f"--dt must be positive and at most --t-end, got {dt:g}")
-    if mode == "switching" and dt > dt_max:
-        raise InputError(
-            f"--dt {dt:g} s is too large for --mode switching: at most {dt_max:g} s "
-            f"(a tenth of the {float(the_params.esc.f_st):g} Hz carrier period)"
-        )
-    io.check_writable(out, force)
-    if plot is not None:
-        io.check_writable(plot, force)
+    with io.Outputs(force) as outputs:
+        outputs.add(out, "--out")
+        if plot is not None:
+            outputs.add(plot, "--plot")
+        the_params = read_powertrain_params(params, with_battery=battery)
+        dt_max = esc.max_switching_dt(the_params.esc)
+        if dt is None:
+            dt = dt_max / 2.0 if mode == "switching" else 1e-4
+        if not (math.isfinite(dt) and 0 < dt <= t_end):
+            raise InputError(f"--dt must be positive and at most --t-end, got {dt:g}")
+        if mode == "switching" and dt > dt_max:
+            raise InputError(
+                f"--dt {dt:g} s is too large for --mode switching: at most {dt_max:g} s "
+                f"(a tenth of the {float(the_params.esc.f_st):g} Hz carrier period)"
+            )
+        _check_rows(t_end, dt)
 
-    import numpy as np
-    import pandas as pd
+        import numpy as np
+        import pandas as pd
 
-    result = pt.simulate_powertrain(
-        the_params,
-        duty,
-        t_end,
-        dt_save=dt,
-        mode=mode,
-        supply_voltage=voltage,
-        dt=dt if mode == "switching" else None,
-        max_steps=max(100_000, int(100_000 * t_end)),
-    )
-    result.pop("state")
-    frame = pd.DataFrame({k: np.asarray(v) for k, v in result.items()})
-    if not np.isfinite(frame.to_numpy()).all():
-        raise InputError(
-            f"the {mode} integration did not reach --t-end {t_end:g} s within its step limit; "
-            "use --mode dq for long runs"
+        result = pt.simulate_powertrain(
+            the_params,
+            duty,
+            t_end,
+            dt_save=dt,
+            mode=mode,
+            supply_voltage=voltage,
+            dt=dt if mode == "switching" else None,
+            max_steps=max(100_000, int(100_000 * t_end)),
         )
-    io.atomic_write(out, lambda tmp: frame.to_csv(tmp, index=False, float_format="%.9g"), force)
+        result.pop("state")
+        frame = pd.DataFrame({k: np.asarray(v) for k, v in result.items()})
+        if not np.isfinite(frame.to_numpy()).all():
+            raise InputError(
+                f"the {mode} integration did not reach --t-end {t_end:g} s within its step "
+                "limit; use --mode dq for long runs"
+            )
+        outputs.write(out, lambda tmp: frame.to_csv(tmp, index=False, float_format="%.9g"))
+        if plot is not None:
+            from uavuq_bayes.report.figures_esc import plot_powertrain_trajectory
+
+            outputs.write(plot, lambda tmp: plot_powertrain_trajectory(frame, tmp))
     typer.echo(
         f"wrote {out} ({len(frame)} rows, final speed {frame['speed_rad_s'].iat[-1]:.2f} rad/s)"
     )
     if plot is not None:
-        from uavuq_bayes.report.figures_esc import plot_powertrain_trajectory
-
-        io.atomic_write(plot, lambda tmp: plot_powertrain_trajectory(frame, tmp), force)
         typer.echo(f"wrote {plot}")
 
 
@@ -269,12 +420,50 @@ uncertainty_app = typer.Typer(
 app.add_typer(uncertainty_app, name="uncertainty")
 
 
+TABLE_WIDTH = 100  # columns of `uavuq uncertainty list`: fits a 100-column terminal
+
+
+def registry_table(width: int = TABLE_WIDTH) -> str:
+    """The uncertainty registry, grouped by category (Figure 1) under its space (Figure 2),
+    one quantity a line with where it enters wrapped beneath, within ``width`` columns."""
+    import textwrap
+
+    from uavuq_bayes.uncertainty import taxonomy as tx
+
+    header = ("name", "component", "unit", "distribution")
+    groups = []
+    for macro in tx.MACROS:
+        for category in tx.TAXONOMY[macro]:
+            rows = [
+                (q.name, q.component, q.unit, tx.describe(q.prior()), q.enters)
+                for q in tx.select(category=category)
+            ]
+            if rows:
+                groups.append((category, rows))
+    every = [r for _, rows in groups for r in rows]
+    widths = [max(len(r[j]) for r in (header, *every)) for j in range(len(header))]
+
+    def line(cells):
+        return "  ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)).rstrip()[:width]
+
+    lines = [line(header), "  ".join("-" * w for w in widths)[:width]]
+    for category, rows in groups:
+        lines += ["", f"{category.value} ({category.space.value} space)"]
+        for *cells, enters in rows:
+            lines.append(line(cells))
+            lines += textwrap.wrap(
+                f"enters: {enters}", width, initial_indent="    ", subsequent_indent="      "
+            )
+    missing = [c.value for c in tx.Category if not tx.select(category=c)]
+    if missing:
+        lines += [""] + textwrap.wrap(f"not represented: {', '.join(missing)}", width)
+    return "\n".join(lines)
+
+
 @uncertainty_app.command("list")
 def uncertainty_list() -> None:
     """Print every registered uncertain quantity: category, space, prior, where it enters."""
-    from uavuq_bayes.uncertainty.taxonomy import table
-
-    typer.echo(table())
+    typer.echo(registry_table())
 
 
 @app.command("run")
@@ -289,10 +478,9 @@ def run(
     Re-running into the same --out skips the steps whose settings and inputs are unchanged.
     Exits 3 when a calibration step's diagnostics gate failed (its results are still written).
     """
-    import os
+    from uavuq_bayes import io, parallel
 
-    from uavuq_bayes import parallel
-
+    io.check_output_folder(out, "--out")
     # Before JAX starts: fit chains in parallel, and batches spread over the cores.
     parallel.use_host_devices(max(_most_chains(workflow), os.cpu_count() or 1))
     from uavuq_bayes.workflow import run_workflow
@@ -329,6 +517,11 @@ def fit(
     component: str = typer.Argument(..., help="battery | motor"),
     data: list[Path] = typer.Option(..., help="Characterisation data file (repeat for several)."),
     out: Path = typer.Option(..., help="Posterior InferenceData to write (NetCDF)."),
+    params: Path | None = typer.Option(
+        None,
+        help="YAML of cell/motor parameters to hold fixed (section 'battery:'/'motor:' or top "
+        "level); the rest keep their defaults or are calibrated.",
+    ),
     chains: int = typer.Option(4, help="NUTS chains (run in parallel on the available cores)."),
     warmup: int = typer.Option(1000, help="Warm-up iterations per chain."),
     draws: int = typer.Option(1000, help="Posterior draws per chain."),
@@ -336,14 +529,31 @@ def fit(
     force: bool = typer.Option(False, help="Overwrite an existing --out."),
 ) -> None:
     """Calibrate a component to data by NUTS; exit 3 if the diagnostics gate fails."""
-    from uavuq_bayes import parallel
+    from uavuq_bayes import io, parallel
+    from uavuq_bayes.progress import reporter
 
-    parallel.use_host_devices(chains)
-    from uavuq_bayes.inference.calibrate import calibrate
+    if params is not None and not params.is_file():
+        raise InputError(f"--params {params}: parameter file not found")
+    with io.Outputs(force) as outputs:
+        outputs.add(out, "--out")
+        parallel.use_host_devices(chains)
+        from uavuq_bayes.inference.calibrate import calibrate
 
-    _, gate = calibrate(
-        component, data, out, chains=chains, warmup=warmup, draws=draws, seed=seed, force=force
-    )
+        report = reporter()
+        result = {}
+
+        def run_fit(tmp):
+            result["gate"] = calibrate(
+                component, data, tmp, params=params, chains=chains, warmup=warmup, draws=draws,
+                seed=seed, force=True, progress=report,
+            )[1]  # fmt: skip
+            report("writing", 0, 0)
+
+        try:
+            outputs.write(out, run_fit)
+        finally:
+            report.finish()
+    gate = result["gate"]
     typer.echo(f"wrote {out}; {gate.message()}")
     if not gate.passed:
         raise typer.Exit(EXIT_GATE_FAILED)
@@ -379,8 +589,10 @@ def assess_faults(
     force: bool = typer.Option(False, help="Overwrite the results in --out."),
 ) -> None:
     """Fault type x magnitude x onset campaign: detection.csv, ROC and confusion PNGs in --out."""
+    from uavuq_bayes import io
     from uavuq_bayes.health.diagnosis import assess_faults as run_assessment
 
+    io.check_output_folder(out, "--out")
     result = run_assessment(
         posterior, out, config=config, seed=seed, force=force,
         log=lambda message: typer.echo(message, err=True),
@@ -423,52 +635,88 @@ def forecast_eod(
 ) -> None:
     """EOD and remaining-flight-time samples: posterior x process noise x future load.
 
-    The cell is the one of the fit (its fixed parameters are recorded in --posterior).
+    The cell is the one of the fit (its fixed parameters are recorded in --posterior). A sample
+    still flying when the profile ends keeps drawing the last row's load until its EOD; the
+    summary says how likely the profile is completed and what is left at its end.
     """
-    from uavuq_bayes import parallel
-
-    parallel.use_host_devices()  # before JAX starts: the samples spread over the cores
-    import jax
-
-    from uavuq_bayes import io
-    from uavuq_bayes.health import prognosis
-    from uavuq_bayes.health.state_estimation import read_flight
-    from uavuq_bayes.load_models import read_mission
+    from uavuq_bayes import io, parallel, solve
+    from uavuq_bayes.progress import reporter
 
     if t_pred is not None and observed is None:
         raise InputError(
             "--t-pred needs --observed: the state at t_pred is filtered from the flight so far"
         )
+    if t_pred is not None and not math.isfinite(t_pred):
+        raise InputError(f"--t-pred must be finite, got {t_pred:g}")
     if samples < 1:
         raise InputError(f"--samples must be positive, got {samples}")
-    for path in (out, out.with_suffix(".csv"), plot):
-        if path is not None:
-            io.check_writable(path, force)
-    fitted, cell = prognosis.read_posterior(posterior)
-    mission = read_mission(profile)
-    k_draws, k_forecast = jax.random.split(jax.random.key(seed))
-    draws = prognosis.posterior_draws(fitted, samples, k_draws, source=str(posterior))
-    observation = None
-    if observed is not None:
-        flight = read_flight(observed)
-        t = float(flight.time_s[-1]) if t_pred is None else t_pred
-        observation = prognosis.observe(cell, mission, flight, t, draws, source=str(observed))
-    ds = prognosis.forecast_eod(cell, mission, draws, k_forecast, observation=observation)
-    ds.attrs.update(
-        posterior=str(posterior), profile=str(profile), observed=str(observed or ""), seed=seed
-    )
-    nc, csv = prognosis.write_forecast(ds, out, force)
-    row = prognosis.summary(ds)[-2]
+    with io.Outputs(force) as outputs:
+        outputs.add(out, "--out")
+        from uavuq_bayes.health.prognosis import summary_path
+
+        outputs.add(summary_path(out), "the summary CSV beside --out")
+        if plot is not None:
+            outputs.add(plot, "--plot")
+        from uavuq_bayes.load_models import read_mission
+
+        mission = read_mission(profile)
+        from uavuq_bayes.health import prognosis
+
+        prognosis.check_sample_count(mission, samples)
+        parallel.use_host_devices()  # before JAX computes: the samples spread over the cores
+        import jax
+
+        from uavuq_bayes.health.state_estimation import read_flight
+
+        report = reporter()
+        try:
+            report("reading the posterior", 0, 0)
+            fitted, cell = prognosis.read_posterior(posterior)
+            solve.check_load(cell, mission.plan, str(profile))
+            k_draws, k_forecast = jax.random.split(jax.random.key(seed))
+            draws = prognosis.posterior_draws(fitted, samples, k_draws, source=str(posterior))
+            observation = None
+            if observed is not None:
+                flight = read_flight(observed)
+                t = float(flight.time_s[-1]) if t_pred is None else t_pred
+                report("filtering the flight", 0, 0)
+                observation = prognosis.observe(
+                    cell, mission, flight, t, draws, source=str(observed)
+                )
+            report("sampling", 0, samples)
+            ds = prognosis.forecast_eod(
+                cell, mission, draws, k_forecast, observation=observation, progress=report
+            )
+            ds.attrs.update(
+                posterior=str(posterior), profile=str(profile), observed=str(observed or ""),
+                seed=seed,
+            )  # fmt: skip
+            report("writing", 0, 0)
+            nc, csv = prognosis.write_forecast(ds, out, outputs=outputs)
+            if plot is not None:
+                from uavuq_bayes.report.figures_prognosis import plot_forecast_fan
+
+                outputs.write(plot, lambda tmp: plot_forecast_fan(ds, tmp, v_eod=cell.V_EOD))
+        finally:
+            report.finish()
+    if ds.attrs["n_without_eod"]:
+        note(
+            f"{ds.attrs['n_without_eod']} of {samples} samples did not reach EOD by "
+            f"{ds.attrs['t_max_s']:.0f} s (the search limit); their eod_s is inf"
+        )
+    rows = {r["quantity"]: r for r in prognosis.summary(ds)}
+    row = rows.get("remaining_s", rows["eod_s"])
     typer.echo(
         f"wrote {nc} and {csv}: {row['quantity']} median {row['median']:.0f} s "
         f"[{row['q05']:.0f}, {row['q95']:.0f}], P(mission completed) = {ds.attrs['p_complete']:.3f}"
     )
     if plot is not None:
-        from uavuq_bayes.report.figures_prognosis import plot_forecast_fan
-
-        io.atomic_write(plot, lambda tmp: plot_forecast_fan(ds, tmp, v_eod=cell.V_EOD), force)
         typer.echo(f"wrote {plot}")
 
 
 def main() -> None:  # pragma: no cover - entry point
     sys.exit(app())
+
+
+if __name__ == "__main__":  # pragma: no cover - python -m uavuq_bayes.cli
+    main()
