@@ -102,3 +102,19 @@ def test_the_shipped_flight_regenerates_identically_and_ends_at_its_true_eod():
     # The log stops at the whole second of progpy's first step past the crossing: V near 3.0 V.
     assert 0.0 <= frame["time_s"].iloc[-1] - entry["eod_true_s"] < 1.0
     assert abs(frame["voltage_v"].iloc[-1] - 3.0) < 0.03
+
+
+def test_a_battery_file_that_never_discharges_is_refused(tmp_path):
+    path = write(tmp_path, battery_frame().assign(current_a=-2.0))
+    with pytest.raises(InputError, match="column 'current_a': no row discharges the cell"):
+        datasets.load_battery(path)
+
+
+def test_the_first_bad_row_is_named_whatever_the_rule_and_values_show_as_written(tmp_path):
+    frame = battery_frame().assign(
+        voltage_v=[4.1, 4.1, 4.1, 7.0, 4.0], current_a=[2.0, 2.0, 2.0, 2.0, np.inf]
+    )
+    with pytest.raises(InputError) as err:
+        datasets.load_battery(write(tmp_path, frame))
+    assert "row 4: column 'voltage_v': 7 is outside" in str(err.value)
+    assert "np.float64" not in str(err.value)

@@ -49,3 +49,27 @@ def test_bad_profiles_name_the_file_and_row(tmp_path, content, message):
 def test_bad_load_specs_are_input_errors(spec):
     with pytest.raises(InputError):
         inputs.parse_load(spec)
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("time_s,current_a\n0,1\n10,-2\n", "row 2: current -2 is negative"),
+        ("time_s,power_w\n0,1\n10,-2\n", "row 2: power -2 is negative"),
+    ],
+)
+def test_charging_is_refused_alike_for_current_and_power(tmp_path, content, message):
+    path = tmp_path / "charge.csv"
+    path.write_text(content)
+    with pytest.raises(InputError, match=message):
+        inputs.parse_load(str(path))
+    for spec in ("current:-2", "power:-2"):
+        with pytest.raises(InputError, match="must be non-negative"):
+            inputs.parse_load(spec)
+
+
+def test_limit_violation_names_the_first_row_above_the_limit():
+    load = inputs.piecewise([0.0, 10.0, 20.0], [1.0, 50.0, 60.0])
+    assert inputs.limit_violation(load, 40.0, 30.0) == (": row 2", 50.0, "A", 40.0)
+    assert inputs.limit_violation(inputs.ConstantPower(31.0), 40.0, 30.0) == ("", 31.0, "W", 30.0)
+    assert inputs.limit_violation(inputs.ConstantCurrent(40.0), 40.0, 30.0) is None

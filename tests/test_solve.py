@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from uavuq_bayes import inputs, solve
+from uavuq_bayes.errors import InputError
 from uavuq_bayes.physics import battery as bat
 
 DEFAULT = bat.BatteryParams()
@@ -60,3 +61,23 @@ def test_piecewise_jump_is_stepped_onto():
     # At rest for 100 s the terminal voltage does not move; the step then pulls it down.
     assert np.ptp(v[:100]) < 1e-9
     assert v[150] < v[99] - 0.05
+
+
+def test_load_limits_are_the_short_circuit_current_and_the_matched_load_power():
+    i_max, p_max = solve.load_limits(DEFAULT)
+    v_full = float(bat.voltage(DEFAULT, bat.initial_state(DEFAULT)))
+    assert i_max == pytest.approx(v_full / DEFAULT.R_o)
+    assert p_max == pytest.approx(v_full * i_max / 4)
+    solve.check_load(DEFAULT, inputs.ConstantCurrent(0.99 * i_max))
+    with pytest.raises(InputError, match=r"mission.csv: row 2: power 40 W .*at most 37.47 W"):
+        solve.check_load(DEFAULT, inputs.piecewise([0.0, 1.0], [8.0, 40.0], "power"), "mission.csv")
+
+
+def test_a_discharge_past_empty_stops_there_and_says_so():
+    out = solve.battery_trajectory(DEFAULT, LOAD, 5000.0, dt=50.0, until_eod=False)
+    stop = out["stop"]
+    assert 3600 < stop.t_s < 3700 and "the cell is empty" in stop.message()
+    assert float(out["time_s"][-1]) == pytest.approx(stop.t_s)
+    assert np.isinf(float(out["eod_s"]))
+    ran = solve.battery_trajectory(DEFAULT, LOAD, 500.0, dt=50.0, until_eod=False)
+    assert ran["stop"] is None

@@ -1,0 +1,75 @@
+"""The README's Usage block runs as written, line by line, on the shipped files.
+
+Each line runs in a fresh folder holding the repository's ``data/`` and ``workflows/`` (so the
+relative paths are the README's), in order, in this process. The one line that takes minutes
+as written (the default fault campaign) gets a small campaign through ``--config``.
+"""
+
+import shlex
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from uavuq_bayes.cli import app
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# Small campaigns of the same kind: a threshold at 10 % false alarms with 90 % confidence
+# needs some 22 healthy calibration runs.
+SMALL_CAMPAIGN = """\
+warmup_s: 20.0
+horizon_s: 20.0
+onsets_s: [8.0]
+detector: {false_alarm_rate: 0.1, confidence: 0.9}
+healthy: {calibration: 30, test: 30}
+replications: 2
+budget_replications: 4
+faults:
+  - type: battery_resistance
+    magnitudes: [0.2]
+"""
+OVERRIDES = {("assess", "faults"): ["--config", "small_campaign.yaml"]}
+
+
+def usage_lines() -> list[str]:
+    """The commands of the first bash block under README's "## Usage"."""
+    text = (ROOT / "README.md").read_text()
+    section = text.split("\n## Usage", 1)[1].split("\n## ", 1)[0]
+    block = section.split("```bash\n", 1)[1].split("```", 1)[0]
+    return [line for line in block.splitlines() if line.strip() and not line.startswith("#")]
+
+
+def test_the_usage_block_holds_only_uavuq_commands_on_shipped_files():
+    lines = usage_lines()
+    assert len(lines) >= 8 and all(line.startswith("uavuq ") for line in lines)
+    written = set()
+    for line in lines:
+        args = shlex.split(line)
+        for flag, value in zip(args, args[1:], strict=False):
+            if flag in ("--data", "--profile", "--params", "--load", "--posterior"):
+                assert (ROOT / value).is_file() or value in written or ":" in value, line
+            if flag in ("--out", "--plot"):
+                written.add(value)
+
+
+def test_every_usage_line_runs_as_written(tmp_path, monkeypatch):
+    for name in ("data", "workflows"):
+        (tmp_path / name).symlink_to(ROOT / name)
+    (tmp_path / "small_campaign.yaml").write_text(SMALL_CAMPAIGN)
+    monkeypatch.chdir(tmp_path)
+    runner = CliRunner()
+    for line in usage_lines():
+        args = shlex.split(line)[1:]
+        args += OVERRIDES.get(tuple(args[:2]), [])
+        result = runner.invoke(app, args)
+        assert result.exit_code == 0, f"{line}\n{result.output}"
+        for flag, value in zip(args, args[1:], strict=False):
+            if flag in ("--out", "--plot"):
+                assert (tmp_path / value).exists(), f"{line}: {value} not written"
+
+
+@pytest.mark.parametrize("line", ["uavuq --version", "uavuq --help"])
+def test_first_steps_answer(line):
+    result = CliRunner().invoke(app, shlex.split(line)[1:])
+    assert result.exit_code == 0 and result.output.strip()
