@@ -193,16 +193,9 @@ def read_params_file(path: Path | None, section: str) -> dict:
     """Read ``section`` of a YAML parameter file (or the whole file if it has no sections)."""
     if path is None:
         return {}
-    import yaml
+    from uavuq_bayes.settings import read_yaml
 
-    if not path.is_file():
-        raise InputError(f"{path}: parameter file not found")
-    try:
-        content = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as err:
-        raise InputError(f"{path}: not valid YAML ({err})".replace("\n", " ")) from None
-    if not isinstance(content, dict):
-        raise InputError(f"{path}: expected a mapping of parameter names to values")
+    content = read_yaml(path, "parameter file")
     return content.get(section, content) if section in content else content
 
 

@@ -17,6 +17,7 @@ import xarray as xr
 from typer.testing import CliRunner
 
 from uavuq_bayes.cli import app
+from uavuq_bayes.errors import InputError
 from uavuq_bayes.health import prognosis as pg
 from uavuq_bayes.health.state_estimation import Flight, StateBelief, filter_states
 from uavuq_bayes.load_models import read_mission
@@ -113,11 +114,82 @@ def test_forecast_is_labelled_with_units_and_registry_categories(forecast0):
 
 def test_summary_rows_hold_the_quantiles_and_the_completion_probability(forecast0):
     rows = {r["quantity"]: r for r in pg.summary(forecast0)}
-    assert list(rows) == ["eod_s", "p_complete"]
+    assert list(rows) == [
+        "eod_s", "p_complete", "time_left_at_end_s", "soc_at_end", "charge_left_c"
+    ]  # fmt: skip
     eod = forecast0["eod_s"].values
     assert rows["eod_s"]["q05"] == pytest.approx(np.quantile(eod, 0.05))
     assert rows["eod_s"]["q05"] < rows["eod_s"]["median"] < rows["eod_s"]["q95"]
     assert rows["p_complete"]["mean"] == forecast0.attrs["p_complete"]
+    end = forecast0.attrs["mission_end_s"]
+    assert rows["time_left_at_end_s"]["median"] == pytest.approx(np.median(eod) - end)
+    # Charge is left at the end only by the samples that complete the mission.
+    soc = forecast0["soc_at_end"].values
+    np.testing.assert_array_equal(np.isfinite(soc), eod > end)
+    assert 0.0 < rows["soc_at_end"]["q05"] <= rows["soc_at_end"]["q95"] < 0.2
+    np.testing.assert_allclose(
+        forecast0["charge_left_c"].values, soc * forecast0["q_mobile"].values
+    )
+
+
+def test_profile_ending_before_eod_holds_its_last_load_until_every_sample_is_empty(draws):
+    """The survey mission cut at 1030 s (its last row the 12 W hover): nothing is empty at
+    twice that, so the search is extended; every sample gets an EOD and completes the profile."""
+    short = read_mission("data/mission_survey.csv")
+    plan = short.plan
+    keep = np.asarray(plan.times) <= 1030.0
+    cut = dataclasses.replace(
+        short,
+        plan=dataclasses.replace(plan, times=plan.times[keep], values=plan.values[keep]),
+        phases=short.phases[: int(keep.sum())],
+    )
+    n = 32
+    few = {k: v[:n] for k, v in draws.items()}
+    ds = pg.forecast_eod(CELL, cut, few, jax.random.key(0))
+    eod = ds["eod_s"].values
+    assert np.isfinite(eod).all() and ds.attrs["n_without_eod"] == 0
+    assert ds.attrs["t_max_s"] > 2 * 1030.0 and eod.max() > 2 * 1030.0
+    assert ds.attrs["p_complete"] == 1.0
+    rows = {r["quantity"]: r for r in pg.summary(ds)}
+    assert np.isfinite([rows["eod_s"][k] for k in ("mean", "median", "q05", "q95")]).all()
+    assert rows["time_left_at_end_s"]["q05"] > 0 and rows["soc_at_end"]["q05"] > 0.3
+
+
+def test_samples_in_chunks_give_the_same_forecast_as_in_one_batch(
+    monkeypatch, mission, draws, forecast0
+):
+    monkeypatch.setattr(pg, "CHUNK", 96)  # 96, 96 and 64 padded to 96
+    seen = []
+    chunked = pg.forecast_eod(
+        CELL, mission, draws, jax.random.key(0), progress=lambda *a: seen.append(a)
+    )
+    np.testing.assert_allclose(chunked["eod_s"].values, forecast0["eod_s"].values, rtol=1e-9)
+    np.testing.assert_allclose(
+        chunked["voltage_v"].values, forecast0["voltage_v"].values, rtol=1e-9
+    )
+    assert seen == [("sampling", 96, N), ("sampling", 192, N), ("sampling", N, N)]
+
+
+def test_sample_counts_that_would_not_fit_in_memory_are_refused_up_front(mission):
+    most, limit = pg.max_samples(mission)
+    assert most * pg.sample_bytes(mission) <= limit < (most + 1) * pg.sample_bytes(mission)
+    pg.check_sample_count(mission, most)
+    with pytest.raises(InputError, match=f"at most {most} samples fit"):
+        pg.check_sample_count(mission, 100_000_000)
+
+
+def test_fan_bands_count_samples_past_their_eod_at_the_cut_off(forecast0):
+    from uavuq_bayes.report.figures_prognosis import fan_bands
+
+    q = fan_bands(forecast0, CELL.V_EOD)
+    t, eod = forecast0["time"].values, forecast0["eod_s"].values
+    share_empty = (t[None, :] >= eod[:, None]).mean(axis=0)
+    # Once more than 5 % (50 %) of the samples have stopped, the 5 % band (the median) is at
+    # the cut-off; before the first EOD every band is above it.
+    np.testing.assert_array_equal(q[0][share_empty > 0.05], CELL.V_EOD)
+    np.testing.assert_array_equal(q[2][share_empty > 0.5], CELL.V_EOD)
+    assert (q[:, share_empty == 0] > CELL.V_EOD).all()
+    assert t[-1] >= eod.max()  # the fan runs as far as the EOD histogram
 
 
 def test_frozen_forecast_from_the_true_state_and_load_reproduces_the_flight(mission, flight):
@@ -200,7 +272,15 @@ def test_forecast_intervals_cover_synthetic_truths_at_the_nominal_rate(mission, 
     """The small version of benchmarks/study_prognosis.py's coverage study, without the fit:
     24 true cells drawn like the posterior draws, each flying its own load draw through full
     Eq. (2) (Euler-Maruyama at 1 s) with sensor noise; forecasts from 1200 s of each flight.
-    At least 75 % of the 90 % intervals must hold the truth (binomial: 2 % to fall below)."""
+
+    Two-sided: intervals too narrow fail the lower bounds, intervals too wide the upper bound
+    on the central 50 % intervals (at 24 truths the 90 % intervals cannot show it: all 24
+    hold the truth with probability 0.9^24 = 8 % when they are exact). The bounds are the
+    binomial quantiles leaving at most 1 % in each tail; with exact intervals the test fails
+    with probability at most 1.4 % (0.75 % below for the 90 %, 0.33 % on each side for the
+    50 %; a union bound, the two counts being dependent), computed below."""
+    from scipy.stats import binom
+
     n_truth = 24
     rng = np.random.default_rng(5)
     pick = rng.choice(N, n_truth, replace=False)
@@ -235,9 +315,19 @@ def test_forecast_intervals_cover_synthetic_truths_at_the_nominal_rate(mission, 
         )
         obs = pg.observe(CELL, mission, flight, T_PRED, draws)
         forecast = pg.forecast_eod(CELL, mission, draws, jax.random.key(100 + j), observation=obs)
-        lo, hi = np.quantile(forecast["eod_s"].values, [0.05, 0.95])
-        held.append(lo <= float(eod[j]) <= hi)
-    assert np.mean(held) >= 0.75
+        q05, q25, q75, q95 = np.quantile(forecast["eod_s"].values, [0.05, 0.25, 0.75, 0.95])
+        held.append((q05 <= float(eod[j]) <= q95, q25 <= float(eod[j]) <= q75))
+    held90, held50 = np.sum(held, axis=0)
+
+    def lowest(p):  # the least count k with P(X < k) <= 1 %
+        return int(binom.ppf(0.01, n_truth, p))
+
+    lo90, lo50 = lowest(0.9), lowest(0.5)
+    hi50 = n_truth - lo50  # symmetric at p = 0.5
+    false_failure = binom.cdf(lo90 - 1, n_truth, 0.9) + 2 * binom.cdf(lo50 - 1, n_truth, 0.5)
+    assert (lo90, lo50, hi50) == (18, 6, 18) and false_failure == pytest.approx(0.014, abs=1e-3)
+    assert held90 >= lo90, f"{held90} of {n_truth} 90 % intervals hold the truth"
+    assert lo50 <= held50 <= hi50, f"{held50} of {n_truth} 50 % intervals hold the truth"
 
 
 def test_variance_split_gives_everything_to_the_only_random_source(mission):
@@ -292,7 +382,7 @@ def test_cli_writes_samples_and_summary_and_refuses_to_overwrite(files, tmp_path
     assert ds.sizes["sample"] == N and ds["eod_s"].attrs["units"] == "s"
     summary = pd.read_csv(tmp_path / "fc.csv")
     assert list(summary.columns) == ["quantity", "mean", "median", "q05", "q95"]
-    assert list(summary["quantity"]) == ["eod_s", "p_complete"]
+    assert list(summary["quantity"])[:2] == ["eod_s", "p_complete"]
     again = _forecast("--posterior", str(files / "post.nc"), "--out", str(out))
     assert again.exit_code == 2 and "already exists" in again.output
 
@@ -328,6 +418,7 @@ def test_cli_forecast_from_a_flight_reports_the_remaining_time(files, tmp_path):
             "outside the logged data",
         ),
         (["--posterior", "{files}/post.nc", "--samples", "0"], "--samples must be positive"),
+        (["--posterior", "{files}/post.nc", "--samples", "100000000"], "samples fit in"),
     ],
 )
 def test_cli_bad_input_exits_2_and_writes_nothing(files, tmp_path, extra, message):
