@@ -82,7 +82,7 @@ def test_outputs_appear_together_or_not_at_all(tmp_path):
 
 def test_discard_pending_removes_the_temporaries_in_flight(tmp_path):
     outputs = io.Outputs()
-    outputs.write(tmp_path / "a.csv", lambda tmp: tmp.write_text("half"))
-    assert len(list(tmp_path.iterdir())) == 1
+    outputs.write(tmp_path / "new" / "a.csv", lambda tmp: tmp.write_text("half"))
+    assert len(list((tmp_path / "new").iterdir())) == 1
     io.discard_pending()
-    assert list(tmp_path.iterdir()) == []
+    assert list(tmp_path.iterdir()) == []  # the temporary and the folder made for it

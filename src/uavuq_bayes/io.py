@@ -18,6 +18,7 @@ import contextlib
 import os
 import tempfile
 import threading
+import weakref
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -25,6 +26,7 @@ from uavuq_bayes.errors import InputError
 
 COMMIT_LOCK = threading.RLock()
 _PENDING: set[Path] = set()
+_OPEN: weakref.WeakSet = weakref.WeakSet()  # Outputs whose files are not yet published
 
 
 def _nearest_existing(path: Path) -> Path:
@@ -104,8 +106,11 @@ def _remove(tmp: Path) -> None:
 
 
 def discard_pending() -> None:
-    """Remove every temporary still in flight (called on an interrupt, before exiting)."""
+    """Remove every temporary still in flight, and the folders made for them (called on an
+    interrupt, before exiting)."""
     with COMMIT_LOCK:
+        for outputs in list(_OPEN):
+            outputs.discard()
         for tmp in list(_PENDING):
             _remove(tmp)
 
@@ -158,6 +163,7 @@ class Outputs:
         self._planned: dict[Path, tuple[Path, str]] = {}
         self._staged: dict[Path, Path] = {}
         self._made: list[Path] = []
+        _OPEN.add(self)
 
     def add(self, path: str | os.PathLike, what: str = "output") -> Path:
         """Plan ``path`` (``what`` names it in messages, e.g. ``"--plot"``); return it."""
@@ -201,6 +207,8 @@ class Outputs:
                 os.replace(tmp, self._planned[key][0])
                 _PENDING.discard(tmp)
             self._staged.clear()
+            self._made.clear()
+            _OPEN.discard(self)
 
     def discard(self) -> None:
         """Remove the temporaries and the folders made for them."""
@@ -212,6 +220,7 @@ class Outputs:
                 with contextlib.suppress(OSError):
                     folder.rmdir()
             self._made.clear()
+            _OPEN.discard(self)
 
     def __enter__(self) -> Outputs:
         return self

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from collections.abc import Collection, Mapping
 from pathlib import Path
 
@@ -48,7 +49,7 @@ import jax.numpy as jnp
 import numpy as np
 import xarray as xr
 
-from uavuq_bayes import io, parallel
+from uavuq_bayes import io, parallel, solve
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.health.state_estimation import Flight, StateBelief, filter_states
 from uavuq_bayes.inputs import Piecewise
@@ -59,7 +60,6 @@ from uavuq_bayes.probabilistic.battery import (
     PARAMETER_NAMES,
     battery_params_from_posterior,
 )
-from uavuq_bayes.solve import solve
 from uavuq_bayes.uncertainty import taxonomy
 
 # The battery fit's variables (uavuq_bayes.probabilistic.battery): calibrated and noise.
@@ -81,6 +81,9 @@ NOISE_DT = 60.0  # s, grid of the Brownian path of the slow process-noise mode
 N_SAVE = 241  # points of the voltage fan
 RTOL = 1e-6  # EOD numerical error below 1 ms at this tolerance (tests/test_solve.py)
 MAX_STEPS = 16_384
+T_LIMIT = solve.T_MAX  # s, the latest an EOD search reaches when a profile ends early
+CHUNK = 4096  # samples integrated at once: bounds the solver's working memory
+MEMORY_FRACTION = 0.25  # of the machine's memory, the most a forecast's samples may hold
 
 
 def _check_variables(posterior: xr.Dataset, source: str) -> None:
@@ -140,8 +143,11 @@ def slow_mode(params: bat.BatteryParams) -> jax.Array:
 
 
 @eqx.filter_jit
-def _simulate(params, plan, x0, draws, brownian, multipliers, t0, t_max, save_ts, noise_dt, rtol):
-    """EOD time ``(n,)`` and voltage at ``save_ts`` ``(n, n_save)`` of each sample."""
+def _simulate(
+    params, plan, x0, draws, brownian, multipliers, t0, t_max, save_ts, k_end, noise_dt, rtol
+):
+    """EOD time ``(n,)``, voltage at ``save_ts`` ``(n, n_save)`` and state of charge at
+    ``save_ts[k_end]`` (the mission's end; NaN once EOD has come) of each sample."""
 
     def one(x0_i, draw, w, m):
         cell = dataclasses.replace(params, q_mobile=draw["q_mobile"], R_o=draw["R_o"])
@@ -159,15 +165,80 @@ def _simulate(params, plan, x0, draws, brownian, multipliers, t0, t_max, save_ts
         def eod(t, y, args):
             return bat.voltage(cell, state(t, y)) - cell.V_EOD
 
-        sol = solve(
+        sol = solve.solve(
             vector_field, x0_i, t_max, saveat=save_ts, event=eod, rtol=rtol, atol=rtol,
             jump_ts=plan.jump_times, max_steps=MAX_STEPS, t0=t0,
         )  # fmt: skip
         v = jax.vmap(lambda t, y: bat.voltage(cell, state(t, y)))(save_ts, sol.ys[:-1])
         # After an event diffrax stores the event time in the first unreached slot: mask it too.
-        return sol.t_event, jnp.where(sol.ts[:-1] == save_ts, v, jnp.nan)
+        reached = sol.ts[:-1] == save_ts
+        soc_end = bat.state_of_charge(cell, state(save_ts[k_end], sol.ys[k_end]))
+        return (
+            sol.t_event,
+            jnp.where(reached, v, jnp.nan),
+            jnp.where(reached[k_end] & (k_end >= 0), soc_end, jnp.nan),
+        )
 
     return jax.vmap(one)(x0, draws, brownian, multipliers)
+
+
+def _grid_points(t_max: float, noise_dt: float) -> int:
+    return int(math.ceil(t_max / noise_dt)) + 3
+
+
+def sample_bytes(mission: MissionLoad, *, n_save: int = N_SAVE, noise_dt: float = NOISE_DT) -> int:
+    """Bytes a forecast holds per sample at most: the voltage fan, the Brownian path to
+    :data:`T_LIMIT`, multipliers, states and draws, twice (the Dataset and its file)."""
+    floats = n_save + _grid_points(T_LIMIT, noise_dt) + mission.n_phases + 2 * 8 + 16
+    return 2 * 8 * floats
+
+
+def max_samples(mission: MissionLoad, **kw) -> tuple[int, int]:
+    """``(n, limit_bytes)``: the most samples a forecast of ``mission`` may draw, and the memory
+    they may take (:data:`MEMORY_FRACTION` of this machine's)."""
+    try:
+        memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        memory = 8 * 2**30
+    limit = int(MEMORY_FRACTION * memory)
+    return limit // sample_bytes(mission, **kw), limit
+
+
+def check_sample_count(mission: MissionLoad, n: int, **kw) -> None:
+    """Refuse, before any work, ``n`` samples that would not fit in memory."""
+    if n < 1:
+        raise InputError(f"--samples must be positive, got {n}")
+    most, limit = max_samples(mission, **kw)
+    if n > most:
+        need = n * sample_bytes(mission, **kw)
+        raise InputError(
+            f"--samples {n} would take about {need / 2**30:.3g} GiB; at most {most} samples fit "
+            f"in {limit / 2**30:.3g} GiB ({MEMORY_FRACTION:.0%} of this machine's memory)"
+        )
+
+
+def _run(params, plan, src, t_pred, t_max, save_ts, k_end, noise_dt, rtol, progress):
+    """:func:`_simulate` over the samples in chunks of :data:`CHUNK` (one compilation)."""
+    rows = (src["x0"], src["draws"], src["brownian"], src["multipliers"])
+    n = int(src["x0"].shape[0])
+    size = min(n, CHUNK)
+    parts = []
+    for start in range(0, n, size):
+        part = jax.tree.map(lambda a, k=start: a[k : k + size], rows)
+        m = int(part[0].shape[0])
+        if m < size:  # pad the last chunk to the compiled shape
+            part = jax.tree.map(
+                lambda a, pad=size - m: jnp.concatenate([a, jnp.repeat(a[-1:], pad, 0)]), part
+            )
+        batch, _ = parallel.shard_rows(part)
+        out = _simulate(
+            params, plan, *batch, jnp.asarray(t_pred), jnp.asarray(t_max), save_ts, k_end,
+            noise_dt, rtol,
+        )  # fmt: skip
+        parts.append([np.asarray(a)[:m] for a in out])
+        if progress is not None:
+            progress("sampling", start + m, n)
+    return [np.concatenate(column) for column in zip(*parts, strict=True)]
 
 
 def _frozen_set(frozen: Collection) -> frozenset[Category]:
@@ -284,22 +355,35 @@ def forecast_eod(
     noise_dt: float = NOISE_DT,
     n_save: int = N_SAVE,
     rtol: float = RTOL,
+    progress=None,
 ) -> xr.Dataset:
     """Samples of the EOD time and remaining flight time under ``mission`` (one per draw).
 
     ``draws`` maps :data:`PARAMETER_VARS` and :data:`NOISE_VARS` to ``(n,)`` arrays (posterior
     draws, :func:`posterior_draws`); ``observation`` is what the flight so far says
     (:func:`observe`; ``None``: a full cell at ``t = 0``). ``frozen`` lists categories to hold at their
-    mean or plan. ``t_max`` (s, default twice the mission's end) bounds the EOD search; samples
-    that do not reach EOD by then have ``eod_s = inf``.
+    mean or plan. A sample still flying at the mission's end keeps drawing its last row's load
+    until EOD. The EOD search runs to ``t_max`` (s); by default to twice the mission's end,
+    doubled until every sample has reached EOD or :data:`T_LIMIT` is reached; samples without
+    an EOD by then have ``eod_s = inf`` (counted in the ``n_without_eod`` attribute).
+    ``progress(phase, done, total)`` hears of each chunk of samples done.
 
-    Returns a Dataset: ``eod_s``, ``remaining_s`` and the drawn sources on ``(sample,)``,
-    ``load_multiplier`` on ``(sample, phase)``, ``voltage_v`` on ``(sample, time)`` (NaN after
-    EOD, ``n_save`` times from ``t_pred``); attributes ``t_pred_s``, ``mission_end_s``,
-    ``p_complete`` (``P(EOD > mission end)``).
+    Returns a Dataset: ``eod_s``, ``remaining_s``, ``time_left_at_end_s`` (EOD minus the mission's
+    end: negative when the mission is not completed), ``soc_at_end`` and ``charge_left_c`` (state
+    of charge and charge, C, at the mission's end; NaN for the samples whose EOD comes first) and
+    the drawn sources on ``(sample,)``, ``load_multiplier`` on ``(sample, phase)``,
+    ``voltage_v`` on ``(sample, time)`` (NaN after EOD, ``n_save`` times from ``t_pred`` to the
+    search's end, the mission's end among them); attributes ``t_pred_s``, ``mission_end_s``,
+    ``t_max_s``, ``p_complete`` (``P(EOD > mission end)``), ``n_without_eod``.
     """
     t_pred = 0.0 if observation is None else observation.t_pred
-    t_max = float(2.0 * mission.end_time if t_max is None else t_max)
+    end = mission.end_time
+    extend = t_max is None
+    t_max = float(2.0 * end if t_max is None else t_max)
+    if not math.isfinite(t_max):
+        raise InputError(f"t_max must be finite, got {t_max:g}")
+    if extend:
+        t_max = max(t_max, min(2.0 * t_pred, T_LIMIT))
     if not t_max > t_pred:
         raise InputError(f"t_max ({t_max:g} s) must lie after the prediction time ({t_pred:g} s)")
     n = int(draws["q_mobile"].shape[0])
@@ -307,33 +391,48 @@ def forecast_eod(
         raise ValueError(
             f"state belief has shape {observation.belief.mean.shape}, expected ({n}, 8)"
         )
-    src = draw_sources(
-        params, mission, draws, key, observation=observation, frozen=frozen, t_max=t_max,
-        noise_dt=noise_dt,
-    )  # fmt: skip
-    # The fan runs to well past the mission's end, on a grid of fixed size (one compilation).
-    t_fan = min(t_max, max(1.5 * mission.end_time, t_pred + 0.5 * mission.end_time))
-    save_ts = jnp.linspace(t_pred, t_fan, n_save)
-    # The samples are spread over the cores the process exposes (uavuq_bayes.parallel).
-    batch, _ = parallel.shard_rows((src["x0"], src["draws"], src["brownian"], src["multipliers"]))
-    eod, voltage = _simulate(
-        params, mission.plan, *batch, jnp.asarray(t_pred), jnp.asarray(t_max), save_ts,
-        noise_dt, rtol,
-    )  # fmt: skip
-    eod, voltage = np.asarray(eod)[:n], np.asarray(voltage)[:n]
-    return _dataset(mission, src, eod, voltage, np.asarray(save_ts), t_pred, frozen)
+    while True:
+        src = draw_sources(
+            params, mission, draws, key, observation=observation, frozen=frozen, t_max=t_max,
+            noise_dt=noise_dt,
+        )  # fmt: skip
+        # The fan runs to the search's end, on a grid of fixed size with the mission's end on it.
+        save_ts = np.linspace(t_pred, t_max, n_save)
+        k_end = -1
+        if t_pred < end <= t_max:
+            k_end = int(np.argmin(np.abs(save_ts[1:] - end))) + 1
+            save_ts[k_end] = end
+        eod, voltage, soc_end = _run(
+            params, mission.plan, src, t_pred, t_max, jnp.asarray(save_ts), k_end, noise_dt,
+            rtol, progress,
+        )  # fmt: skip
+        if not extend or np.isfinite(eod).all() or t_max >= T_LIMIT:
+            break
+        t_max = min(2.0 * t_max, T_LIMIT)
+        if progress is not None:
+            progress(f"extending the EOD search to {t_max:.0f} s", 0, 0)
+    return _dataset(mission, src, eod, voltage, soc_end, save_ts, t_pred, t_max, frozen)
 
 
-def _dataset(mission, src, eod, voltage, save_ts, t_pred, frozen) -> xr.Dataset:
+def _dataset(mission, src, eod, voltage, soc_end, save_ts, t_pred, t_max, frozen) -> xr.Dataset:
     def tagged(values, dims, units, site, description):
         attrs = {"units": units, "uncertainty": SOURCES[site].value, "description": description}
         return xr.DataArray(np.asarray(values), dims=dims, attrs=attrs)
 
+    def derived(values, units, description):
+        return xr.DataArray(
+            np.asarray(values), dims="sample", attrs={"units": units, "description": description}
+        )
+
     draws = src["draws"]
+    end = mission.end_time
     ds = xr.Dataset(
         {
-            "eod_s": xr.DataArray(eod, dims="sample", attrs={"units": "s", "description": "time of end of discharge (V = V_EOD)"}),
-            "remaining_s": xr.DataArray(eod - t_pred, dims="sample", attrs={"units": "s", "description": "remaining flight time from t_pred"}),
+            "eod_s": derived(eod, "s", "time of end of discharge (V = V_EOD)"),
+            "remaining_s": derived(eod - t_pred, "s", "remaining flight time from t_pred"),
+            "time_left_at_end_s": derived(eod - end, "s", "EOD minus the mission's end, the last row's load held (negative: mission not completed)"),
+            "soc_at_end": derived(soc_end, "1", "state of charge at the mission's end (NaN: EOD came first)"),
+            "charge_left_c": derived(soc_end * np.asarray(draws["q_mobile"]), "C", "charge left at the mission's end, q_mobile x soc_at_end (NaN: EOD came first)"),
             "voltage_v": xr.DataArray(voltage, dims=("sample", "time"), attrs={"units": "V", "description": "terminal voltage (NaN after EOD)"}),
             "q_mobile": tagged(draws["q_mobile"], "sample", "C", "q_mobile", "posterior draw"),
             "R_o": tagged(draws["R_o"], "sample", "ohm", "R_o", "posterior draw"),
@@ -353,8 +452,9 @@ def _dataset(mission, src, eod, voltage, save_ts, t_pred, frozen) -> xr.Dataset:
     finite = np.isfinite(eod)
     ds.attrs.update(
         t_pred_s=t_pred,
-        mission_end_s=mission.end_time,
-        p_complete=float(np.mean(eod > mission.end_time)),
+        mission_end_s=end,
+        t_max_s=t_max,
+        p_complete=float(np.mean(eod > end)),
         n_without_eod=int(np.sum(~finite)),
         frozen=",".join(sorted(c.value for c in _frozen_set(frozen))),
         load_kind=mission.plan.kind,
@@ -362,17 +462,24 @@ def _dataset(mission, src, eod, voltage, save_ts, t_pred, frozen) -> xr.Dataset:
     return ds
 
 
+SUMMARY_AFTER = ("time_left_at_end_s", "soc_at_end", "charge_left_c")
+
+
+def _row(name: str, x: np.ndarray) -> dict:
+    x = x[~np.isnan(x)]
+    if not x.size:
+        return {"quantity": name, "mean": np.nan, "median": np.nan, "q05": np.nan, "q95": np.nan}
+    q05, median, q95 = np.quantile(x, [0.05, 0.5, 0.95])
+    return {"quantity": name, "mean": float(np.mean(x)), "median": median, "q05": q05, "q95": q95}
+
+
 def summary(ds: xr.Dataset) -> list[dict]:
-    """Rows ``quantity, mean, median, q05, q95`` for ``eod_s`` (and ``remaining_s`` when
-    ``t_pred > 0``), then ``p_complete`` (its value in ``mean``)."""
+    """Rows ``quantity, mean, median, q05, q95``: ``eod_s`` (and ``remaining_s`` when
+    ``t_pred > 0``), ``p_complete`` (its value in ``mean``), then what is left at the mission's
+    end: ``time_left_at_end_s`` (all samples), ``soc_at_end`` and ``charge_left_c`` (the samples
+    that complete the mission; NaN when none does)."""
     names = ["eod_s"] + (["remaining_s"] if ds.attrs["t_pred_s"] > 0 else [])
-    rows = []
-    for name in names:
-        x = np.asarray(ds[name])
-        q05, median, q95 = np.quantile(x, [0.05, 0.5, 0.95])
-        rows.append(
-            {"quantity": name, "mean": float(np.mean(x)), "median": median, "q05": q05, "q95": q95}
-        )
+    rows = [_row(name, np.asarray(ds[name])) for name in names]
     rows.append(
         {
             "quantity": "p_complete",
@@ -382,6 +489,7 @@ def summary(ds: xr.Dataset) -> list[dict]:
             "q95": np.nan,
         }
     )
+    rows += [_row(name, np.asarray(ds[name])) for name in SUMMARY_AFTER if name in ds]
     return rows
 
 
@@ -452,17 +560,27 @@ def read_posterior(path: str | Path) -> tuple[xr.Dataset, bat.BatteryParams]:
     return posterior, bat.validate(cell, str(path))
 
 
-def write_forecast(ds: xr.Dataset, path: str | Path, force: bool = False) -> tuple[Path, Path]:
-    """Write the samples to ``path`` (NetCDF) and the :func:`summary` beside it (``.csv``)."""
+def summary_path(path: str | Path) -> Path:
+    """Where :func:`write_forecast` puts the summary CSV of a forecast written to ``path``."""
+    return Path(path).with_suffix(".csv")
+
+
+def write_forecast(
+    ds: xr.Dataset, path: str | Path, force: bool = False, *, outputs: io.Outputs | None = None
+) -> tuple[Path, Path]:
+    """Write the samples to ``path`` (NetCDF) and the :func:`summary` beside it (``.csv``).
+
+    Both appear or neither; with ``outputs`` they join that command's outputs instead.
+    """
     import pandas as pd
 
-    path = Path(path)
-    csv = path.with_suffix(".csv")
-    io.check_writable(path, force)
-    io.check_writable(csv, force)
-    io.atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"), force)
+    if outputs is None:
+        with io.Outputs(force) as outputs:
+            return write_forecast(ds, path, outputs=outputs)
+    path, csv = Path(path), summary_path(path)
     frame = pd.DataFrame(summary(ds))
-    io.atomic_write(csv, lambda tmp: frame.to_csv(tmp, index=False, float_format="%.9g"), force)
+    outputs.write(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
+    outputs.write(csv, lambda tmp: frame.to_csv(tmp, index=False, float_format="%.9g"))
     return path, csv
 
 
