@@ -1,8 +1,10 @@
 """The README's Usage block runs as written, line by line, on the shipped files.
 
 Each line runs in a fresh folder holding the repository's ``data/`` and ``workflows/`` (so the
-relative paths are the README's), in order, in this process. The one line that takes minutes
-as written (the default fault campaign) gets a small campaign through ``--config``.
+relative paths are the README's), in order, in this process. The lines that take a minute or
+more as written get small settings added (:data:`OVERRIDES`): short NUTS chains, whose
+diagnostics gate may then fail (exit 3, results written: the run is what is checked here, not
+the gate of a deliberately short fit), fewer forecast samples and a small fault campaign.
 """
 
 import shlex
@@ -29,7 +31,14 @@ faults:
   - type: battery_resistance
     magnitudes: [0.2]
 """
-OVERRIDES = {("assess", "faults"): ["--config", "small_campaign.yaml"]}
+SHORT_FIT = ["--chains", "2", "--warmup", "150", "--draws", "150"]
+OVERRIDES = {
+    ("fit", "battery"): SHORT_FIT,
+    ("fit", "motor"): SHORT_FIT,
+    ("forecast", "eod"): ["--samples", "200"],
+    ("assess", "faults"): ["--config", "small_campaign.yaml"],
+}
+GATE_MAY_FAIL = {("fit", "battery"), ("fit", "motor")}
 
 
 def usage_lines() -> list[str]:
@@ -63,7 +72,8 @@ def test_every_usage_line_runs_as_written(tmp_path, monkeypatch):
         args = shlex.split(line)[1:]
         args += OVERRIDES.get(tuple(args[:2]), [])
         result = runner.invoke(app, args)
-        assert result.exit_code == 0, f"{line}\n{result.output}"
+        allowed = (0, 3) if tuple(args[:2]) in GATE_MAY_FAIL else (0,)
+        assert result.exit_code in allowed, f"{line}\n{result.output}"
         for flag, value in zip(args, args[1:], strict=False):
             if flag in ("--out", "--plot"):
                 assert (tmp_path / value).exists(), f"{line}: {value} not written"
