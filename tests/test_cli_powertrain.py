@@ -65,7 +65,8 @@ def test_params_file_sets_motor_and_pack(tmp_path):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--voltage", "-4", "--duty", "0.5"], "--voltage must be positive"),
+        (["--voltage", "-4", "--duty", "0.5"], "--voltage must be a positive finite number"),
+        (["--voltage", "inf", "--duty", "0.5"], "--voltage must be a positive finite number"),
         (["--voltage", "4", "--duty", "1.2"], "--duty must lie in [0, 1]"),
         (["--voltage", "4", "--duty", "-0.1"], "--duty must lie in [0, 1]"),
         (["--duty", "0.5"], "exactly one of --voltage V or --battery"),

@@ -79,7 +79,7 @@ def test_observed_multipliers_measure_the_phases_flown(mission):
         ("time_s,power_w\n0,5\n", "at least two rows"),
         ("time_s,power_w\n5,5\n10,6\n", "row 1: the mission must start at time_s = 0"),
         ("time_s,power_w,phase\n0,5,climb\n10,6,\n", "row 2: empty phase name"),
-        ("time_s,power_w\n0,5\n10,-6\n", "power must be non-negative"),
+        ("time_s,power_w\n0,5\n10,-6\n", "row 2: power -6 is negative; loads must be non-negative"),
     ],
 )
 def test_bad_missions_name_the_file_and_row(tmp_path, content, message):
