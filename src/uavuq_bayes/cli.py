@@ -11,13 +11,10 @@ and the outputs are renamed into place together at the end.
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import math
 import os
-import signal
 import sys
-import threading
 from pathlib import Path
 
 import typer
@@ -29,68 +26,11 @@ except ImportError:  # pragma: no cover - typer releases that use click itself
     from click import exceptions as click_errors
 
 from uavuq_bayes.errors import InputError
+from uavuq_bayes.interrupt import interrupts_end_the_process
 
 EXIT_BAD_INPUT = 2
 EXIT_GATE_FAILED = 3
-EXIT_INTERRUPTED = 130
 MAX_ROWS = 1_000_000  # rows of a simulated trajectory: beyond, raise --dt
-
-
-def _interrupted() -> None:
-    """End the process at once on Ctrl-C: remove temporaries, say so, exit 130.
-
-    ``os._exit`` skips the interpreter's teardown, where XLA's threads were torn down under
-    running work (exit 139); nothing is left to flush but the two streams.
-    """
-    from uavuq_bayes import io
-
-    io.discard_pending()
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(Exception):
-            stream.flush()
-    start = b"\n" if os.isatty(2) else b""  # end a progress line on a terminal
-    os.write(2, start + b"uavuq: interrupted; no partial output was left\n")
-    os._exit(EXIT_INTERRUPTED)
-
-
-@contextlib.contextmanager
-def _interrupts_end_the_process():
-    """While a command runs, SIGINT ends the process within moments (:func:`_interrupted`).
-
-    Python runs signal handlers only between bytecodes of the main thread, so a handler would
-    wait for a compiled JAX computation to return (minutes in a fit). The C-level handler also
-    writes the signal's number to a wake-up pipe, which a watcher thread reads: it acts while
-    the main thread is still inside XLA.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    read_fd, write_fd = os.pipe()
-    os.set_blocking(write_fd, False)
-    done = threading.Event()
-
-    def watch():
-        while not done.is_set():
-            data = os.read(read_fd, 64)
-            if done.is_set() or not data:
-                return
-            if signal.SIGINT in data:
-                _interrupted()
-
-    previous_handler = signal.signal(signal.SIGINT, lambda signum, frame: None)
-    previous_fd = signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
-    watcher = threading.Thread(target=watch, name="uavuq-interrupt", daemon=True)
-    watcher.start()
-    try:
-        yield
-    finally:
-        done.set()
-        signal.set_wakeup_fd(previous_fd)
-        signal.signal(signal.SIGINT, previous_handler)
-        os.write(write_fd, b"\0")
-        watcher.join()
-        os.close(read_fd)
-        os.close(write_fd)
 
 
 class _Commands(TyperGroup):
@@ -98,7 +38,7 @@ class _Commands(TyperGroup):
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         try:
-            with _interrupts_end_the_process():
+            with interrupts_end_the_process():
                 code = super().main(
                     args, prog_name or "uavuq", complete_var, standalone_mode=False, **extra
                 )
