@@ -3,6 +3,7 @@
 import dataclasses
 from pathlib import Path
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -65,20 +66,74 @@ def dense_block_covariance(frame, cell, sigma_sp, sigma_bp, block):
     return avg @ full @ avg.T
 
 
-def test_kalman_likelihood_equals_the_dense_gaussian_of_the_block_means(noiseless):
-    frame = noiseless.iloc[:201]  # 20 blocks of 10 s
+def _dense_case(noiseless, blocks=20):
+    frame = noiseless.iloc[: blocks * pb.BLOCK + 1]
     data, observed = pb.prepare([frame], CELL, charge_fraction=1.0)
-    mean, h = jax.jit(pb.block_voltage)(CELL, data)
+    mean, cell = jax.jit(pb.block_voltage)(CELL, data)
     sigma_v, sigma_sp, sigma_bp = 0.004, 0.5, 1.0
     rng = np.random.default_rng(0)
     y = np.asarray(observed) + 0.003 * rng.standard_normal(observed.size)
-    kalman = pb.BlockKalman(mean, h, sigma_v, sigma_sp, sigma_bp, data).log_prob(jnp.asarray(y))
     s = dense_block_covariance(frame, CELL, sigma_sp, sigma_bp, pb.BLOCK)
-    hh = np.asarray(h[0])
+    linear = cell.linear()
+    hh = np.asarray(linear.slope[0])
     cov = hh[:, None] * s * hh[None, :] + np.eye(hh.size) * sigma_v**2 / pb.BLOCK
-    r = y - np.asarray(mean[0])
-    dense = -0.5 * (r @ np.linalg.solve(cov, r) + np.linalg.slogdet(2 * np.pi * cov)[1])
-    assert abs(float(kalman) - dense) < 1e-6 * abs(dense), (float(kalman), dense)
+    kalman = pb.BlockKalman(mean, linear, sigma_v, sigma_sp, sigma_bp, data)
+    return kalman, y, y - np.asarray(mean[0]), cov
+
+
+def _gaussian(r, cov):
+    return -0.5 * (r @ np.linalg.solve(cov, r) + np.linalg.slogdet(2 * np.pi * cov)[1])
+
+
+def test_filter_of_a_linear_voltage_equals_the_dense_gaussian_of_the_block_means(noiseless):
+    """The extended filter with a voltage linear in the deviation is the exact Kalman filter."""
+    kalman, y, r, cov = _dense_case(noiseless)
+    joint = float(kalman.log_prob(jnp.asarray(y)).sum())
+    dense = _gaussian(r, cov)
+    assert abs(joint - dense) < 1e-6 * abs(dense), (joint, dense)
+
+
+def test_pointwise_terms_are_the_conditional_densities_of_each_block(noiseless):
+    """One term per block, ``log p(y_b | y_<b)``: the first k sum to the marginal of y_1..k."""
+    kalman, y, r, cov = _dense_case(noiseless)
+    terms = np.asarray(kalman.log_prob(jnp.asarray(y)))
+    assert kalman.batch_shape == (y.size,) and kalman.event_shape == () and terms.shape == y.shape
+    for k in (1, 2, 7, y.size):
+        dense = _gaussian(r[:k], cov[:k, :k])
+        assert abs(terms[:k].sum() - dense) < 1e-6 * abs(dense), (k, terms[:k].sum(), dense)
+    draws = kalman.sample(jax.random.PRNGKey(0), (3,))
+    assert draws.shape == (3, y.size)
+
+
+def _positive_potential(cell, q):
+    """``V_U_p`` (V) by the physics module, at surface charge ``q`` (C)."""
+    x = jnp.zeros((8,) + q.shape)
+    x = x.at[bat.Q_S_P].set(q).at[bat.Q_S_N].set(0.5 * cell.params.q_s_max)
+    return bat.equilibrium_potentials(cell.params, x.at[bat.T_B].set(cell.temperature))[0]
+
+
+def test_cell_voltage_follows_the_equilibrium_potential_off_the_noise_free_path():
+    """The filter's voltage change with the deviation of q_s_p: zero and the path's slope at
+    zero deviation; within 20 uV of (A.6) over +-10 C (the Eq. (2) deviation of q_s_p is about
+    6 C at the shipped noise) on the blocks the fit uses, where the linearisation is off by more."""
+    path = DATA / "battery_cc_2a.csv"
+    fixed, _ = pb.fixed_parameters([path])
+    data, _ = pb.prepare([datasets.load_battery(path)], fixed)
+    _, cell = pb.block_voltage(fixed, data)
+    blocks = cell.blocks()
+    slope = jax.vmap(jax.vmap(jax.grad(lambda q, t: _positive_potential(
+        eqx.tree_at(lambda c: c.temperature, cell, t), q))))(cell.q_s_p, cell.temperature)  # fmt: skip
+    assert np.allclose(blocks[0], slope, rtol=1e-9, atol=1e-12)
+    dv0, slope0 = cell.change(blocks, jnp.zeros_like(cell.q_s_p))
+    assert float(jnp.abs(dv0).max()) == 0.0 and np.allclose(slope0, cell.linear().slope)
+    nominal = _positive_potential(cell, cell.q_s_p)
+    for dq in (-10.0, -3.0, 3.0, 10.0):
+        dv, _ = cell.change(blocks, jnp.full_like(cell.q_s_p, dq))
+        exact = _positive_potential(cell, cell.q_s_p + dq) - nominal
+        error = float(jnp.abs(jnp.where(data.mask, dv - exact, 0.0)).max())
+        assert error < 2e-5, (dq, error)
+        linear = float(jnp.abs(jnp.where(data.mask, dq * slope0 - exact, 0.0)).max())
+        assert linear > 5 * error, (dq, linear, error)
 
 
 def test_prior_predictive_1000_draws_are_finite_and_cell_like():
@@ -131,9 +186,9 @@ def reference_model(data, fixed, voltage_v=None):
 
     theta = {name: sample(name) for name in pb.PARAMETER_NAMES}
     params = dataclasses.replace(fixed, q_mobile=theta["q_mobile"], R_o=theta["R_o"])
-    mean, h = pb.block_voltage(params, data)
+    mean, cell = pb.block_voltage(params, data)
     noise = (theta["sigma_v"], theta["sigma_q_sp"], theta["sigma_q_bp"])
-    numpyro_sample("voltage_v", pb.BlockKalman(mean, h, *noise, data), obs=voltage_v)
+    numpyro_sample("voltage_v", pb.BlockKalman(mean, cell, *noise, data), obs=voltage_v)
 
 
 def test_nuts_coordinates_leave_the_posterior_of_the_parameters_unchanged():

@@ -10,34 +10,35 @@ Generative story, top to bottom in :func:`battery_model`:
    voltage-sensor noise ``sigma_v``: the observed block means ``voltage_v`` are distributed as
    :class:`BlockKalman`, whose density is the Kalman-filter marginal likelihood.
 
-**Likelihood: a Kalman filter on 10 s block means, linearised about the noise-free path.** The
-charge exchange (A.1)-(A.3) is linear in the charges, so the deviations ``d = (dq_s_p, dq_b_p)``
-that Eq. (2)'s shocks cause obey a linear SDE with constant coefficients; its exact transition
-and covariance over each block are computed once from the data's sample times (Van Loan). The
-voltage is linearised in ``dq_s_p`` along the noise-free path. The 1 Hz samples are averaged
-in blocks of :data:`BLOCK` samples: the filter state carries the block mean of ``dq_s_p``
-(exactly, with its covariance), so the observation of a block is ``mean(V) + H d_mean + e``,
-``e ~ N(0, sigma_v^2 / n)``; the sequential part of the filter is then a few hundred steps of
-3x3 algebra instead of thousands. Measured on this 2-core machine (benchmarks/RESULTS.md): a
-2-state filter over every 1 Hz sample costs 20-28 ms per gradient, the block filter's scan about
-1 ms (the whole log density 4.6 ms, most of it the Redlich-Kister terms); latent non-centred
-increments would put some 700 more dimensions into NUTS. tests/probabilistic/ checks the
-filter against the dense Gaussian of the block means. The block-mean voltage is the voltage at the block-mean state (charges and the Ohmic
-lag are linear and averaged exactly from 1 Hz; the overpotential and temperature lags, slow,
-on the block grid): against diffrax at rtol 1e-10 it is within 0.2 mV of the averaged 1 Hz
-voltage (0.06 mV across current steps), against progpy within 0.05 mV rms. The measured current is the input: its 10 mA
-sensor noise integrates to under 1 C over a discharge, against the 60 C of Eq. (2)'s
-random walk, so it is not modelled.
+**Likelihood: an extended Kalman filter on 10 s block means.** The charge exchange
+(A.1)-(A.3) is linear in the charges, so the deviations ``d = (dq_s_p, dq_b_p)`` that Eq. (2)'s
+shocks cause obey a linear SDE with constant coefficients; its exact transition and covariance
+over each block are computed once from the data's sample times (Van Loan). The voltage sees
+the deviation through the equilibrium potential of the positive surface (A.6), nonlinear in
+``dq_s_p`` (:class:`CellVoltage`): the filter evaluates it and its slope at each block's
+*predicted* deviation (an extended Kalman filter), not at the noise-free path, as a cubic
+Taylor polynomial about the path (its derivatives in closed form outside the filter's loop;
+within 20 uV of (A.6) over +-10 C of ``q_s_p``, where the linearisation at the path is off by
+over 100 uV). The 1 Hz samples are averaged in blocks of :data:`BLOCK` samples: the filter
+state carries the block mean of ``dq_s_p`` (exactly, with its covariance), so the observation
+of a block is ``mean(V) + dV(d_mean) + e``, ``e ~ N(0, sigma_v^2 / n)``; the sequential part of
+the filter is then a few hundred steps of 3x3 algebra instead of thousands. Latent non-centred
+increments would put some 700 more dimensions into NUTS. The distribution's batch is the
+blocks: ``log_prob`` gives each block's ``log p(y_b | y_<b)``, whose sum is the joint density.
+tests/probabilistic/ checks the filter with a linear voltage against the dense Gaussian of the
+block means. The block-mean voltage is the voltage at the block-mean state (charges and the
+Ohmic lag are linear and averaged exactly from 1 Hz; the overpotential and temperature lags,
+slow, on the block grid): against diffrax at rtol 1e-10 it is within 0.2 mV of the averaged
+1 Hz voltage (0.06 mV across current steps), against progpy within 0.05 mV rms. The measured
+current is the input: its 10 mA sensor noise integrates to under 1 C over a discharge, against
+the 60 C of Eq. (2)'s random walk, so it is not modelled.
 
-**Where the linearisation holds.** Near end of discharge ``dV/dq_s_p`` grows fifty-fold and
-a linearisation about the noise-free path is no longer adequate for the process-noise
-deviations (tens of mV of error below 3.3 V, and a q_mobile posterior overconfident by 2.4x
-in simulation). Blocks after the measured charge delivered since the start exceeds
-:data:`CHARGE_FRACTION` of the datasheet ``q_mobile`` (``fixed.q_mobile``, not the calibrated
-one) are therefore not used: at 2 A that is where the loaded voltage passes 3.4 V, above which
-the linearisation error stays below 0.4 mV and the q_mobile z-scores of six simulated 2 A fits
-(MAP and Laplace) spread by 0.6. An extended Kalman filter relinearised at the predicted state would use
-the knee too; it needs the equilibrium potential inside the scan (about 3x the cost now).
+**Where the filter is used.** Near end of discharge ``dV/dq_s_p`` grows fifty-fold. Blocks
+after the measured charge delivered since the start exceeds :data:`CHARGE_FRACTION` of the
+datasheet ``q_mobile`` (``fixed.q_mobile``, not the calibrated one) are not used: at 2 A that
+is where the loaded voltage passes 3.4 V. With the filter linearised at the noise-free path
+the knee gave tens of mV of error and an overconfident q_mobile posterior; the extended
+filter's use of the knee is measured in benchmarks/RESULTS.md ("SBC").
 
 Parameters enter the physics through :class:`~uavuq_bayes.physics.battery.BatteryParams`; the
 Butler-Volmer targets of the lagged overpotentials come from
@@ -269,7 +270,7 @@ def prepare(
 
 
 def _experiment_voltage(params: bat.BatteryParams, d: dict):
-    """Block-mean voltage (V) and ``dV/dq_s_p`` (V/C) along the noise-free path, one experiment."""
+    """Block-mean voltage (V) and state ``(M, 8)`` along the noise-free path, one experiment."""
     x0 = bat.initial_state(params)
     lo, hi = _EDGE * params.q_s_max, (1.0 - _EDGE) * params.q_s_max
     q_s_p = jnp.clip(x0[bat.Q_S_P] + d["dq_s_p"], lo, hi)
@@ -317,46 +318,108 @@ def _experiment_voltage(params: bat.BatteryParams, d: dict):
     start = (zero[0], zero[0], zero[0] + params.T_ambient)
     inputs = (c_p, target_p, c_n, target_n, c_t, ambient, current_t, v_o)
     _, (v_p, v_n, temp) = jax.lax.scan(step, start, inputs)
-
-    def voltage_of(q):
-        x = jnp.stack([q, q_b_p, q_b_n, q_s_n, v_o, v_p, v_n, temp])
-        return jax.vmap(lambda xk: bat.voltage(params, xk), in_axes=1)(x)
-
-    return jax.jvp(voltage_of, (q_s_p,), (jnp.ones_like(q_s_p),))
+    x = jnp.stack([q_s_p, q_b_p, q_b_n, q_s_n, v_o, v_p, v_n, temp])
+    return bat.voltage(params, x), x.T
 
 
-# The model's heavy pieces are compiled as units (``jax.jit``; inlined under an outer jit).
-# numpyro runs a model eagerly to find its sites and starting point, and op by op that
-# compiled hundreds of one-op kernels: numpyro's model initialisation took 10.7 s, now 6.9 s
-# (350 compilations in a whole fit, now 131).
+class CellVoltage(eqx.Module):
+    """Block-mean voltage of the cell as a function of the Eq. (2) deviation of ``q_s_p``.
+
+    The noise acts on the positive-electrode charges only, and of them the voltage (A.7) sees
+    ``q_s_p`` through the equilibrium potential ``V_U_p`` (A.6); the negative electrode, the
+    Ohmic drop and the lagged overpotentials stay on the noise-free path (the overpotential's
+    own dependence on ``x_p`` is some fifty times weaker at these currents). So the voltage at
+    ``q_s_p + dq`` is the noise-free one plus ``V_U_p(q_s_p + dq) - V_U_p(q_s_p)`` at the
+    block's noise-free temperature, taken as its cubic Taylor polynomial about the path:
+    what the extended Kalman filter relinearises at every block's predicted deviation.
+    """
+
+    params: bat.BatteryParams
+    q_s_p: jax.Array  # (E, M) C, noise-free block-mean q_s_p
+    temperature: jax.Array  # (E, M) K
+
+    def blocks(self) -> tuple[jax.Array, ...]:
+        """Per-block inputs of :meth:`change`: the first three derivatives of ``V_U_p`` in
+        ``q_s_p`` (V/C, V/C^2, V/C^3) at the noise-free path, ``(E, M)`` each.
+
+        In closed form, with ``x = q_s_p / q_s_max`` and ``y = 2x - 1``: the Redlich-Kister sum
+        of (A.6) is ``Q(y) / F``, ``Q(y) = sum_k A_k [(1 + k/2) y^(k+1) - (k/2) y^(k-1)]`` (a
+        polynomial), and the Nernst term is ``RT/F [log(1 - x) - log(x)]``.
+        """
+        p = self.params
+        x = jnp.clip(self.q_s_p / p.q_s_max, _EDGE, 1.0 - _EDGE)
+        a = jnp.asarray(p.A_p)
+        k = jnp.arange(a.shape[0])
+        q = jnp.zeros(a.shape[0] + 1).at[1:].add(a * (1 + k / 2)).at[:-2].add(-(a * k / 2)[1:])
+        rt_f = bat.R_GAS * self.temperature / bat.FARADAY
+        nernst = (
+            -1.0 / (1.0 - x) - 1.0 / x,
+            -1.0 / (1.0 - x) ** 2 + 1.0 / x**2,
+            -2.0 / (1.0 - x) ** 3 - 2.0 / x**3,
+        )
+        out = []
+        for m, n_m in enumerate(nernst, start=1):
+            q_m = jnp.polyval(jnp.polyder(q[::-1], m), 2.0 * x - 1.0)
+            out.append((rt_f * n_m + 2.0**m * q_m / bat.FARADAY) / p.q_s_max**m)
+        return tuple(out)
+
+    def change(self, block, dq):
+        """``V(q_s_p + dq) - V(q_s_p)`` (V) and its derivative in ``dq`` (V/C), elementwise:
+        the cubic Taylor polynomial about the noise-free path."""
+        u1, u2, u3 = block
+        return dq * (u1 + dq * (u2 / 2.0 + dq * u3 / 6.0)), u1 + dq * (u2 + dq * u3 / 2.0)
+
+    def linear(self) -> LinearVoltage:
+        """The linearisation about the noise-free path (``dq = 0``)."""
+        return LinearVoltage(self.change(self.blocks(), jnp.zeros_like(self.q_s_p))[1])
+
+
+class LinearVoltage(eqx.Module):
+    """``V = mean + slope dq``: a voltage linear in the deviation (the Kalman filter's case)."""
+
+    slope: jax.Array  # (E, M) V/C
+
+    def blocks(self) -> tuple[jax.Array, ...]:
+        return (self.slope,)
+
+    def change(self, block, dq):
+        (slope,) = block
+        return slope * dq, slope
+
+
+# The model's heavy pieces are compiled as units (``jax.jit``; inlined under an outer jit), so
+# that numpyro's eager traces of the model (site discovery, starting point) compile a few
+# functions instead of hundreds of one-op kernels (benchmarks/RESULTS.md, "Fit").
 @jax.jit
 def block_voltage(params: bat.BatteryParams, data: BatteryData):
-    """Noise-free block-mean voltage (V) and its sensitivity to ``q_s_p`` (V/C), ``(E, M)``."""
+    """Noise-free block-mean voltage (V), ``(E, M)``, and the cell's :class:`CellVoltage`."""
     names = ("dq_s_p", "dq_s_n", "moved", "i_o", "current", "dt", "lead")
     fields = {k: getattr(data, k) for k in names}
-    return jax.vmap(lambda d: _experiment_voltage(params, d))(fields)
+    mean, state = jax.vmap(lambda d: _experiment_voltage(params, d))(fields)
+    return mean, CellVoltage(params, state[..., bat.Q_S_P], state[..., bat.T_B])
 
 
-def _filter(r, h, var_e, k, data_e):
-    """Kalman log-likelihood of one experiment's block residuals ``r`` (padding skipped).
+def _filter(y, mean, blocks, var_e, k, data_e, change):
+    """Extended Kalman filter of one experiment's block means ``y``: ``log p(y_b | y_<b)``.
 
     The state is the deviation ``m = d_end`` with covariance ``P``; each block predicts
-    ``(d_end, d_mean) = A m`` (``A = [Phi; g]``, covariance ``A P A' + k``) and observes
-    ``r = h d_mean + e``. Written out in the scalar entries of ``m``, ``P`` (symmetric) and the
-    predicted covariance instead of 3x3 matrix products: the same algebra (the same values to
-    1e-15), but XLA fuses a step into a few loops instead of a dozen tiny matrix kernels; the
-    filter's forward-mode gradient went from 2.3 to 0.7 ms (one core of the loaded 2-core
-    machine; reverse mode unchanged, about 1 ms).
+    ``(d_end, d_mean) = A m`` (``A = [Phi; g]``, covariance ``A P A' + k``), exactly, for the
+    charge exchange is linear. It observes ``y = mean + change(d_mean) + e``, linearised at the
+    predicted ``d_mean``: ``y_hat = mean + change(mu)``, ``h = change'(mu)``. For a
+    ``change`` linear in ``d_mean`` this is the exact Kalman filter. Written out in the scalar
+    entries of ``m``, ``P`` (symmetric) and the predicted covariance instead of 3x3 matrix
+    products: the same algebra, but XLA fuses a step into a few loops instead of a dozen tiny
+    matrix kernels. Padding blocks (after the last real one) run on, finite, and are dropped.
     """
     phi, g, real = data_e
     ins = (
-        r, h, var_e, phi[:, 0, 0], phi[:, 0, 1], phi[:, 1, 0], phi[:, 1, 1], g[:, 0], g[:, 1],
-        k[:, 0, 0], k[:, 0, 1], k[:, 1, 1], k[:, 0, 2], k[:, 1, 2], k[:, 2, 2],
+        y, mean, var_e, phi[:, 0, 0], phi[:, 0, 1], phi[:, 1, 0], phi[:, 1, 1], g[:, 0], g[:, 1],
+        k[:, 0, 0], k[:, 0, 1], k[:, 1, 1], k[:, 0, 2], k[:, 1, 2], k[:, 2, 2], blocks,
     )  # fmt: skip
 
     def step(carry, inp):
         m0, m1, p00, p01, p11 = carry
-        r_b, h_b, ve_b, f00, f01, f10, f11, g0, g1, k00, k01, k11, k02, k12, k22 = inp
+        y_b, mean_b, ve_b, f00, f01, f10, f11, g0, g1, k00, k01, k11, k02, k12, k22, blk = inp
         rows = ((f00, f01), (f10, f11), (g0, g1))
         mu = [a0 * m0 + a1 * m1 for a0, a1 in rows]
         pa = [(a0 * p00 + a1 * p01, a0 * p01 + a1 * p11) for a0, a1 in rows]  # rows of A P
@@ -365,8 +428,9 @@ def _filter(r, h, var_e, k, data_e):
             return pa[i][0] * rows[j][0] + pa[i][1] * rows[j][1]
 
         c0, c1, c2 = s3(0, 2) + k02, s3(1, 2) + k12, s3(2, 2) + k22  # column of d_mean
+        dv, h_b = change(blk, mu[2])
         s = h_b * h_b * c2 + ve_b
-        v = r_b - h_b * mu[2]
+        v = y_b - mean_b - dv
         w0, w1 = c0 * h_b / s, c1 * h_b / s  # gains of d_end
         new = (
             mu[0] + w0 * v,
@@ -377,21 +441,21 @@ def _filter(r, h, var_e, k, data_e):
         )
         return new, -0.5 * (jnp.log(2.0 * jnp.pi * s) + v * v / s)
 
-    # Padding follows the last real block: the filter runs on through it (finite: s >= var_e
-    # > 0) and its terms are dropped.
-    zero = jnp.zeros((), r.dtype)
+    zero = jnp.zeros((), y.dtype)
     _, ll = jax.lax.scan(step, (zero,) * 5, ins)
-    return jnp.where(real, ll, 0.0).sum()
+    return jnp.where(real, ll, 0.0)
 
 
 @jax.jit
-def _log_prob(loc, H, sigma_v, sigma_q_sp, sigma_q_bp, d: BatteryData, value):
-    """:meth:`BlockKalman.log_prob`: the filters of every experiment, summed."""
+def _log_prob(loc, voltage, sigma_v, sigma_q_sp, sigma_q_bp, d: BatteryData, value):
+    """:meth:`BlockKalman.log_prob`: each observed block's ``log p(y_b | y_<b)``, ``(n,)``."""
     grid = jnp.zeros(d.shape, value.dtype).at[d.index[0], d.index[1]].set(value)
     var_e = sigma_v**2 / d.count
     noise = sigma_q_sp**2 * d.K_sp + sigma_q_bp**2 * d.K_bp
-    ll = jax.vmap(_filter)(grid - loc, H, var_e, noise, (d.Phi, d.g, d.mask))
-    return ll.sum()
+    ll = jax.vmap(lambda *a: _filter(*a, voltage.change))(
+        grid, loc, voltage.blocks(), var_e, noise, (d.Phi, d.g, d.mask)
+    )
+    return ll[d.index[0], d.index[1]]
 
 
 def _sqrt_psd(k: jax.Array) -> jax.Array:
@@ -400,7 +464,7 @@ def _sqrt_psd(k: jax.Array) -> jax.Array:
 
 
 @jax.jit
-def _sample(loc, H, sigma_v, sigma_q_sp, sigma_q_bp, d: BatteryData, keys):
+def _sample(loc, voltage, sigma_v, sigma_q_sp, sigma_q_bp, d: BatteryData, keys):
     """:meth:`BlockKalman.sample`: one draw of the observed block means per key."""
     root_sp, root_bp = _sqrt_psd(d.K_sp), _sqrt_psd(d.K_bp)
 
@@ -418,7 +482,7 @@ def _sample(loc, H, sigma_v, sigma_q_sp, sigma_q_bp, d: BatteryData, keys):
 
         d_mean = jax.vmap(path)(d.Phi, d.g, root_sp, root_bp, shocks)
         e = sigma_v / jnp.sqrt(d.count) * jax.random.normal(k_obs, d.shape)
-        grid = loc + H * d_mean + e
+        grid = loc + voltage.change(voltage.blocks(), d_mean)[0] + e
         return grid[d.index[0], d.index[1]]
 
     return jax.vmap(one)(keys)
@@ -427,28 +491,32 @@ def _sample(loc, H, sigma_v, sigma_q_sp, sigma_q_bp, d: BatteryData, keys):
 class BlockKalman(dist.Distribution):
     """Block-mean voltages under Eq. (2) process noise and sensor noise (see module docstring).
 
-    ``mean`` and ``H`` are the noise-free block means and ``dV/dq_s_p``, ``(E, M)``; the value
-    is the flat vector of real blocks. ``log_prob`` is the Kalman marginal likelihood;
-    ``sample`` draws the exact linear-Gaussian process.
+    ``mean`` is the noise-free block-mean voltage ``(E, M)``, ``voltage`` the voltage's change
+    with the deviation of ``q_s_p`` (:class:`CellVoltage`, or :class:`LinearVoltage`). The
+    value is the flat vector of real blocks, one batch element each: ``log_prob`` gives each
+    block's conditional term ``log p(y_b | y_<b)`` of the (extended) Kalman filter, whose sum
+    is the joint density, so that pointwise tools (LOO) see one point per block; ``sample``
+    draws the whole correlated vector: the exact linear-Gaussian deviations, then the voltage
+    of the cell at them.
     """
 
     arg_constraints = {}
-    support = dist.constraints.real_vector
+    support = dist.constraints.real
 
-    def __init__(self, mean, H, sigma_v, sigma_q_sp, sigma_q_bp, data: BatteryData):
-        self.loc, self.H, self.data = mean, H, data
+    def __init__(self, mean, voltage, sigma_v, sigma_q_sp, sigma_q_bp, data: BatteryData):
+        self.loc, self.voltage, self.data = mean, voltage, data
         self.sigma_v, self.sigma_q_sp, self.sigma_q_bp = sigma_v, sigma_q_sp, sigma_q_bp
-        super().__init__(batch_shape=(), event_shape=(data.index.shape[1],))
+        super().__init__(batch_shape=(data.index.shape[1],), event_shape=())
 
     def log_prob(self, value):
-        return _log_prob(self.loc, self.H, self.sigma_v, self.sigma_q_sp, self.sigma_q_bp,
+        return _log_prob(self.loc, self.voltage, self.sigma_v, self.sigma_q_sp, self.sigma_q_bp,
                          self.data, value)  # fmt: skip
 
     def sample(self, key, sample_shape=()):
         n = int(np.prod(sample_shape))
-        out = _sample(self.loc, self.H, self.sigma_v, self.sigma_q_sp, self.sigma_q_bp,
+        out = _sample(self.loc, self.voltage, self.sigma_v, self.sigma_q_sp, self.sigma_q_bp,
                       self.data, jax.random.split(key, max(n, 1)))  # fmt: skip
-        return out.reshape(tuple(sample_shape) + self.event_shape)
+        return out.reshape(tuple(sample_shape) + self.batch_shape)
 
 
 # NUTS coordinates (:func:`battery_model`). Any positive scale gives the same posterior; the
