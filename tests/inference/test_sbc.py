@@ -102,3 +102,45 @@ def test_sbc_draws_and_fits_every_observed_site():
     wrong = sbc.run(_two_sites, {}, ["y", "z"], ["mu", "sigma"],
                     fit_model=_two_sites_z_overcounted, **RUN)  # fmt: skip
     assert wrong.uniformity(bins=5).set_index("parameter").loc["mu", "chi2_p"] < 1e-3
+
+
+def _simulate_right(key, draw):
+    """The true generator of _normal_model, given the prior draw (not its prior predictive)."""
+    import jax
+
+    return {"y": draw["mu"] + draw["sigma"] * np.asarray(jax.random.normal(key, (N,)))}
+
+
+def _simulate_heavy_tails(key, draw):
+    """Data from another generator: Student-t noise of 1 degree of freedom (Cauchy)."""
+    import jax
+
+    return {"y": draw["mu"] + draw["sigma"] * np.asarray(jax.random.cauchy(key, (N,)))}
+
+
+def test_sbc_with_data_from_a_simulator_of_the_prior_draw():
+    small = {**RUN, "replications": 40}
+    right = sbc.run(_normal_model, {}, "y", ["mu", "sigma"], simulator=_simulate_right, **small)
+    assert not right.uniformity(bins=5)[["chi2_reject", "ks_reject", "ecdf_reject"]].any().any()
+    # Data the fit's model did not make: the truths of sigma fall far below the posterior.
+    wrong = sbc.run(_normal_model, {}, "y", ["mu", "sigma"], simulator=_simulate_heavy_tails,
+                    **small)  # fmt: skip
+    tests = wrong.uniformity(bins=5).set_index("parameter")
+    assert tests.loc["sigma", "ecdf_reject"] and tests.loc["sigma", "chi2_p"] < 1e-3, tests
+
+
+def test_ecdf_band_holds_uniform_ranks_at_its_level_and_power_grows_with_replications():
+    rng = np.random.default_rng(0)
+    band = sbc.ecdf_band(100, 19, 0.95)
+    outside = np.mean([not sbc.ecdf_inside(rng.integers(0, 20, 100), 19, band)
+                       for _ in range(400)])  # fmt: skip
+    assert 0.02 < outside < 0.09, outside  # 5 % nominal; 400 trials: sd 1.1 %
+    few = sbc.power(50, 99, 5, trials=200, seed=1)
+    many = sbc.power(400, 99, 5, trials=200, seed=1)
+    assert many["any"] > 0.8 and few["any"] < many["any"] / 3, (few, many)
+    assert sbc.power(200, 19, 5, sd_ratio=1.0, trials=200, seed=2)["any"] < 0.12
+
+
+def test_ecdf_plot_is_written(tmp_path, right):
+    sbc.plot_ecdf(right, tmp_path / "ecdf.png")
+    assert (tmp_path / "ecdf.png").stat().st_size > 1000
