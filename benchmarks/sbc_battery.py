@@ -1,46 +1,69 @@
 """Simulation-based calibration of the battery model and its NUTS fit, on a reduced problem.
 
 The reduced problem is the battery model of ``uavuq fit battery`` (its priors, NUTS
-coordinates, block-mean Kalman likelihood and NUTS settings) on the current profile of one
-shipped discharge (``battery_cc_2a.csv`` by default): each replication draws q_mobile, R_o,
-sigma_v, sigma_q_sp and sigma_q_bp from the prior, block voltages from the model, fits them
-by one NUTS chain and ranks the truth among 99 of its draws. Prints the rank-uniformity tests
-(chi-square on 10 bins, KS) as a markdown table and writes the ranks to ``--out``.
+coordinates, block-mean extended Kalman likelihood and NUTS settings) on the current profile
+of one shipped discharge (``battery_cc_2a.csv`` by default): each replication draws q_mobile,
+R_o, sigma_v, sigma_q_sp and sigma_q_bp from the prior and data given them, fits them by one
+NUTS chain and ranks the truth among 99 of its draws. ``--data-from truth`` (the default)
+makes the data by the true generator, Euler-Maruyama of the full Eq. (2) sampled at 1 Hz
+with sensor noise (``battery_truth.py``); ``--data-from model`` by the likelihood's own
+generative process (``BlockKalman.sample``). Prints the rank-uniformity tests (chi-square on
+10 bins, KS, ECDF inside ArviZ's simultaneous band; Bonferroni over the five parameters) as
+a markdown table with the power of these tests against a posterior 20 % too narrow at this
+size, writes the ranks to ``--out`` and the ECDF-difference plots beside it (``.png``).
 
-    python benchmarks/sbc_battery.py [--replications 200] [--warmup 500] [--draws 1000]
-        [--data data/battery_cc_2a.csv] [--seed 0] [--out runs/sbc_battery.csv (replaced)]
+    python benchmarks/sbc_battery.py [--replications 250] [--warmup 400] [--draws 800]
+        [--data-from truth|model] [--charge-fraction F] [--data data/battery_cc_2a.csv]
+        [--seed 0] [--out runs/sbc_battery.csv (replaced)]
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--replications", type=int, default=200)
-    parser.add_argument("--warmup", type=int, default=500)
-    parser.add_argument("--draws", type=int, default=1000)
+    parser.add_argument("--replications", type=int, default=250)
+    parser.add_argument("--warmup", type=int, default=400)
+    parser.add_argument("--draws", type=int, default=800)
     parser.add_argument("--data", type=Path, default=ROOT / "data" / "battery_cc_2a.csv")
+    parser.add_argument("--data-from", choices=("truth", "model"), default="truth")
+    parser.add_argument("--charge-fraction", type=float, default=None)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--batch", type=int, default=10, help="fits vectorised together")
     parser.add_argument("--out", type=Path, default=ROOT / "runs" / "sbc_battery.csv")
     args = parser.parse_args()
 
     from _common import report_sbc
+    from battery_truth import simulator
 
+    from uavuq_bayes import datasets
     from uavuq_bayes.inference import sbc
     from uavuq_bayes.probabilistic import battery
 
     problem = battery.calibration_problem([args.data])
-    result = sbc.run(problem.model, problem.data, "voltage_v", battery.PARAMETER_NAMES,
-                     replications=args.replications, warmup=args.warmup, draws=args.draws,
-                     seed=args.seed, nuts_options=problem.nuts_options, batch=args.batch,
-                     log=print)  # fmt: skip
-    report_sbc(result, args.out, args.data.name, args.warmup, args.draws)
+    data, fixed = problem.data["data"], problem.data["fixed"]
+    if args.charge_fraction is not None:
+        frame = datasets.load_battery(args.data)
+        data, _ = battery.prepare([frame], fixed, charge_fraction=args.charge_fraction)
+    simulate = None
+    if args.data_from == "truth":
+        frame = datasets.load_battery(args.data)
+        simulate = simulator(frame, fixed, charge_fraction=args.charge_fraction)
+    result = sbc.run(problem.model, {"data": data, "fixed": fixed}, "voltage_v",
+                     battery.PARAMETER_NAMES, replications=args.replications,
+                     warmup=args.warmup, draws=args.draws, seed=args.seed,
+                     nuts_options=problem.nuts_options, simulator=simulate, batch=args.batch,
+                     log=print, checkpoint=lambda partial: partial.per_replication().to_csv(
+                         args.out.with_suffix(".partial.csv"), index=False))  # fmt: skip
+    source = "Euler-Maruyama of Eq. (2)" if simulate else "the model (BlockKalman.sample)"
+    report_sbc(result, args.out, f"{args.data.name}, data from {source}", args.warmup, args.draws)
 
 
 if __name__ == "__main__":
