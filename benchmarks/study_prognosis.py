@@ -18,6 +18,15 @@ battery model and its NUTS settings (multi-start Laplace start), reduced for tim
 cell through the mission (its own load draw, Euler-Maruyama of Eq. (2)); forecasts from t = 0 and
 from 600, 1200 and 1800 s; does the 90 % interval hold the true EOD?
 
+``coverage --load known --t-diffusion-sd 0.2``: the coverage study where the battery posterior
+matters. The forecaster is given the flight's realised load (the mission's plan times the
+drawn multipliers, no load uncertainty), so that the parameter and process-noise parts carry
+the EOD's variance; the true cell is outside the fit's model: besides q_mobile and R_o from
+their priors, its ``t_diffusion`` is log-normal about the default with that log-sd, while the
+fit and the forecaster hold the default. Per prediction time (one interval per replication,
+independent) the number of 90 % intervals holding the truth is checked two-sidedly against
+the central 95 % range of Binomial(n, 0.9).
+
     .venv/bin/python benchmarks/study_prognosis.py shipped --posterior POST.nc --out runs/prognosis
     .venv/bin/python benchmarks/study_prognosis.py coverage --replications 20 --out runs/prognosis
 """
@@ -189,7 +198,7 @@ def coverage(args):
     from uavuq_bayes.health import metrics
     from uavuq_bayes.health import prognosis as pg
     from uavuq_bayes.inference import nuts
-    from uavuq_bayes.load_models import read_mission
+    from uavuq_bayes.load_models import MissionLoad, read_mission
     from uavuq_bayes.physics import battery as bat
     from uavuq_bayes.probabilistic.battery import NUTS_OPTIONS, battery_model, prepare
     from uavuq_bayes.uncertainty import taxonomy
@@ -214,6 +223,9 @@ def coverage(args):
             q_mobile=float(taxonomy.get("q_mobile").prior().sample(k_q)),
             R_o=float(taxonomy.get("R_o").prior().sample(k_r)),
         )
+        if args.t_diffusion_sd > 0:
+            off = float(jax.random.normal(jax.random.fold_in(k_q, 7))) * args.t_diffusion_sd
+            truth = dataclasses.replace(truth, t_diffusion=float(truth.t_diffusion * np.exp(off)))
         frames = [synthetic_discharge(truth, 4.0, 1000.0, k_data, noise)]
         fixed = bat.BatteryParams()
         data, voltage = prepare(frames, fixed)
@@ -234,7 +246,10 @@ def coverage(args):
         frame, eod_true = synthetic_flight(truth, mission, multipliers, k_flight, noise)
         flight = _flight_of(frame)
         usable = [t for t in t_preds if t < eod_true - 60.0]
-        profile = pg.forecasts_along(fixed, mission, draws, flight, usable, k_fc)
+        told = mission
+        if args.load == "known":  # the realised load, no multiplier uncertainty
+            told = MissionLoad(mission.realise(multipliers), 0.0, 0.0, mission.rho, mission.phases)
+        profile = pg.forecasts_along(fixed, told, draws, flight, usable, k_fc)
         for t, ds in zip(usable, profile, strict=True):
             e = ds["eod_s"].values
             lo, hi = metrics.central_interval(e, 0.9)
@@ -249,6 +264,7 @@ def coverage(args):
                     "holds": bool(lo <= eod_true <= hi),
                     "pit": float(np.mean(e < eod_true)),
                     "q_mobile_true": float(truth.q_mobile),
+                    "t_diffusion_true": float(truth.t_diffusion),
                     "R_o_true": float(truth.R_o),
                     "q_mobile_post_mean": float(np.mean(draws["q_mobile"])),
                     "rhat": rhat,
@@ -268,12 +284,18 @@ def coverage(args):
             f"running coverage {np.mean(held):.3f} of {len(held)} ({time.perf_counter() - start:.0f} s)",
             flush=True,
         )
-    summary = {}
+    import scipy.stats
+
+    summary = {"load": args.load, "t_diffusion_sd": args.t_diffusion_sd}
     for t in t_preds:
         held = [r["holds"] for r in records if r["t_pred_s"] == t]
+        lo, hi = scipy.stats.binom.interval(0.95, len(held), 0.9) if held else (None, None)
         summary[f"{t:.0f}"] = {
             "intervals": len(held),
+            "held": int(sum(held)),
             "coverage": float(np.mean(held)) if held else None,
+            "binomial_95pct_range_of_held": [lo, hi],
+            "consistent_with_0.9": bool(held) and lo <= sum(held) <= hi,
         }
     held = [r["holds"] for r in records]
     summary["all"] = {
@@ -303,6 +325,18 @@ def main():
     b.add_argument("--samples", type=int, default=500)
     b.add_argument("--out", default="runs/prognosis")
     b.add_argument("--seed", type=int, default=0)
+    b.add_argument(
+        "--load",
+        choices=("drawn", "known"),
+        default="drawn",
+        help="the forecaster's future load: the mission's load model, or the realised",
+    )
+    b.add_argument(
+        "--t-diffusion-sd",
+        type=float,
+        default=0.0,
+        help="log-sd of the true t_diffusion about the default the fit holds",
+    )
     args = parser.parse_args()
     from uavuq_bayes import parallel
 
