@@ -51,7 +51,6 @@ import dataclasses
 import json
 import math
 from collections.abc import Sequence
-from pathlib import Path
 
 import equinox as eqx
 import jax
@@ -61,7 +60,6 @@ import numpyro
 import numpyro.distributions as dist
 import scipy.linalg
 
-from uavuq_bayes import datasets
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.physics import battery as bat
 from uavuq_bayes.uncertainty.taxonomy import get
@@ -464,25 +462,6 @@ LOG_SCALES = {"q_mobile": 0.0025, "R_o": 0.0006, "sigma_v": 0.04, "sigma_q_sp": 
 SOFTPLUS_SCALES = {"sigma_q_bp": 0.3}
 
 
-# NUTS settings of the battery fit (`uavuq fit battery`, the SBC and the coverage study).
-# In the coordinates of battery_model the posterior is near unit-scale Gaussian: at an
-# acceptance target of 0.65 NUTS takes about 5 leapfrog steps per iteration (6.4 at
-# 0.8) for the same ESS per draw, with no divergences in 4 x 1000 draws. Forward mode:
-# five coordinates through two 285-step scans (1.3 ms per gradient against 1.9).
-# Laplace start from the best of 8 BFGS runs: for a cell whose R_o lies well below the
-# prior median the posterior has a second, poor mode (q_mobile and sigma_q_bp far too
-# high, log density ~120 lower) on the way from the prior median, where chains started
-# there stay, with good R-hat and ESS; simulation-based calibration found it
-# (benchmarks/RESULTS.md, "SBC").
-NUTS_OPTIONS = {
-    "dense_mass": True,
-    "forward_mode": True,
-    "target_accept": 0.65,
-    "laplace_start": True,
-    "laplace_starts": 8,
-}
-
-
 def _centre(prior: dist.Distribution) -> float:
     if isinstance(prior, dist.LogNormal):
         return math.exp(float(prior.base_dist.loc))
@@ -535,65 +514,6 @@ def battery_model(data: BatteryData, fixed: bat.BatteryParams, voltage_v=None):
     mean, H = block_voltage(params, data)
     numpyro.sample(
         "voltage_v", BlockKalman(mean, H, sigma_v, sigma_q_sp, sigma_q_bp, data), obs=voltage_v
-    )
-
-
-def fixed_parameters(paths: Sequence[Path]) -> tuple[bat.BatteryParams, dict]:
-    """Fixed cell parameters: the manifest's true values of the non-calibrated ones, else defaults.
-
-    Returns the parameters and the manifest's true values of the calibrated quantities (the
-    same for every file, else empty).
-    """
-    entries = [datasets.manifest_entry(p) for p in paths]
-    if not entries or any(e is None or e.get("kind") != "battery" for e in entries):
-        return bat.BatteryParams(), {}
-    truths = [{**e.get("true_parameters", {}), **_noise_truth(e)} for e in entries]
-    if any(t != truths[0] for t in truths):
-        return bat.BatteryParams(), {}
-    truth = truths[0]
-    fixed = {k: v for k, v in truth.items() if k not in PARAMETER_NAMES}
-    return bat.validate(bat.BatteryParams(**fixed), "data/MANIFEST.yaml"), {
-        k: v for k, v in truth.items() if k in PARAMETER_NAMES
-    }
-
-
-def _noise_truth(entry: dict) -> dict:
-    noise = {**entry.get("process_noise", {}), **entry.get("measurement_noise", {})}
-    return {k: noise[k] for k in NOISE if k in noise}
-
-
-def params_json(params: bat.BatteryParams) -> str:
-    """Every field of ``params`` as JSON (recorded in the posterior's attributes)."""
-    return json.dumps(
-        {f.name: np.asarray(getattr(params, f.name)).tolist() for f in dataclasses.fields(params)}
-    )
-
-
-def calibration_problem(paths: Sequence[Path]):
-    """The battery fit of ``uavuq fit battery``: model, data and attributes from the files."""
-    from uavuq_bayes.inference.calibrate import CalibrationProblem
-
-    frames = [datasets.load_battery(p) for p in paths]
-    fixed, truth = fixed_parameters(paths)
-    data, voltage = prepare(frames, fixed, [Path(p).stem for p in paths])
-    attrs = {
-        "fixed_parameters": params_json(fixed),
-        "calibrated": list(CALIBRATED),
-        "block_samples": BLOCK,
-        "charge_fraction": CHARGE_FRACTION,
-        "likelihood": "block-mean Kalman filter, Eq. (2) process noise linearised on the noise-free path",
-        **{f"true_{k}": float(v) for k, v in truth.items()},
-    }
-    n = int(voltage.shape[0])
-    return CalibrationProblem(
-        model=battery_model,
-        data={"data": data, "fixed": fixed},
-        observed={"voltage_v": voltage},
-        var_names=PARAMETER_NAMES,
-        attrs=attrs,
-        dims={"voltage_v": ["block"]},
-        coords={"block": np.arange(n)},
-        nuts_options=dict(NUTS_OPTIONS),
     )
 
 

@@ -32,7 +32,6 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
-from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
 import equinox as eqx
@@ -43,7 +42,6 @@ import numpyro
 import numpyro.distributions as dist
 from jax.custom_derivatives import SymbolicZero
 
-from uavuq_bayes import datasets
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.physics import motor as mot
 from uavuq_bayes.physics import powertrain as pt
@@ -382,70 +380,6 @@ def motor_model(
                 numpyro.sample(
                     "current_a", dist.Normal(current + current_offset, sigma_current), obs=current_a
                 )
-
-
-def truth_from_manifest(paths: Sequence[Path]) -> dict[str, float]:
-    """True values of the calibrated quantities when every file's manifest entry agrees."""
-    entries = [datasets.manifest_entry(p) for p in paths]
-    if not entries or any(e is None or e.get("kind") != "motor" for e in entries):
-        return {}
-    truths = [{**e["true_parameters"], **e.get("measurement_noise", {})} for e in entries]
-    if any(t != truths[0] for t in truths):
-        return {}
-    names = (*PARAMETER_NAMES, "sigma_omega", "sigma_current")
-    return {k: float(v) for k, v in truths[0].items() if k in names}
-
-
-def calibration_problem(paths: Sequence[Path]):
-    """The motor fit of ``uavuq fit motor``: every file a spin-up test of the same motor."""
-    from uavuq_bayes.inference.calibrate import CalibrationProblem
-
-    frames = [datasets.load_motor(p) for p in paths]
-    names = [Path(p).stem for p in paths]
-    tests, observed = spin_up_tests(frames, names)
-    propeller = prop.PropellerParams()
-    var_names = (*PARAMETER_NAMES, "sigma_omega")
-    if tests.current_fit is not None:
-        var_names += ("current_offset", "sigma_current")
-    attrs = {
-        "calibrated": list(PARAMETER_NAMES),
-        "fixed_parameters": f"pole_pairs = {mot.MotorParams.pole_pairs}, "
-        f"C_q = {float(propeller.C_q):.6g} N m s^2 (propeller defaults)",
-        "current": "DC supply current into the ESC, mean over each sample period",
-        "likelihood": "dq powertrain means per sample period + current offset, Gaussian noise; "
-        f"samples after {SETTLE_REVOLUTIONS:g} electrical revolutions, every "
-        f"{HOLDOUT_EVERY}th held out",
-        "sample_period_s": tests.sample_period,
-        "settle_revolutions": SETTLE_REVOLUTIONS,
-        "holdout_every": HOLDOUT_EVERY,
-        **{f"true_{k}": v for k, v in truth_from_manifest(paths).items()},
-    }
-    return CalibrationProblem(
-        model=motor_model,
-        data={"tests": tests, "propeller": propeller},
-        observed=observed,
-        var_names=var_names,
-        attrs=attrs,
-        dims={name: ["test", "time"] for name in OBSERVED},
-        coords={"test": list(names), "time": tests.times},
-        # The posterior sd of log k_e is about 4e-4: numpyro's shrinkage of the warm-up
-        # covariance towards 1e-3 I would set the step size (113-187 leapfrog steps per
-        # iteration with it, 8 without; benchmarks/RESULTS.md).
-        # One BFGS start (the prior median): the motor's SBC (100 fits from prior draws, each
-        # from its own single-start Laplace point) showed no sign of a mode that holds chains
-        # (as the battery's did): every rank histogram is consistent with uniform
-        # (benchmarks/RESULTS.md, "SBC of the motor fit").
-        # Acceptance target 0.85: at numpyro's 0.8 seed 0 gave one divergent transition in
-        # 4000 draws (in the bulk, z < 1.1: a leapfrog step too long for the stiff dq
-        # dynamics); at 0.85 none, for 10.8-14.6 leapfrog steps per iteration against 6.9-13.6.
-        nuts_options={
-            "dense_mass": True,
-            "regularize_mass_matrix": False,
-            "target_accept": 0.85,
-            "laplace_start": True,
-            "laplace_starts": 1,
-        },  # fmt: skip
-    )
 
 
 def motor_params_from_posterior(

@@ -25,3 +25,22 @@ def sample(name: str, dist=None, **kwargs):
 def category_of(site: dict) -> str | None:
     """The uncertainty category recorded on a trace site, if any."""
     return site.get("infer", {}).get("uncertainty")
+
+
+def categories(model, *args, **kwargs) -> dict[str, str]:
+    """Site name -> uncertainty category of one prior run of ``model(*args, **kwargs)``: the
+    site's tag, else (a deterministic site named after a registered quantity) the registry's."""
+    from numpyro import handlers
+
+    trace = handlers.trace(handlers.seed(model, 0)).get_trace(*args, **kwargs)
+    out = {}
+    for name, site in trace.items():
+        category = category_of(site)
+        if category is None and site["type"] in ("sample", "deterministic"):
+            try:
+                category = get(name).category.value
+            except KeyError:
+                continue
+        if category is not None:
+            out[name] = category
+    return out
