@@ -16,11 +16,27 @@ import time
 from pathlib import Path
 
 DATA = Path(__file__).resolve().parents[1] / "data"
-FITS = {  # name: (what `uavuq fit` calibrates, its data files)
-    "battery": ("battery", ["battery_cc_2a.csv", "battery_cc_4a.csv", "battery_step.csv"]),
-    "motor": ("motor", "motor_spinup_a_*.csv"),  # the timed fit: motor "a"
-    "motor-b": ("motor", "motor_spinup_b_*.csv"),  # the second shipped motor, for recovery
-}
+FITS = {  # name: (what `uavuq fit` calibrates, its data files, its parameter file)
+    "battery": ("battery", ["battery_cc_2a.csv", "battery_cc_4a.csv", "battery_step.csv"],
+                DATA / "battery_params.yaml"),
+    "motor": ("motor", "motor_spinup_a_*.csv", None),  # the timed fit: motor "a"
+    "motor-b": ("motor", "motor_spinup_b_*.csv", None),  # the second shipped motor, for recovery
+}  # fmt: skip
+
+
+def manifest_truth(paths: list[Path]) -> dict[str, float]:
+    """The generator's true values (data/MANIFEST.yaml) where every file's entry agrees: the
+    benchmark compares with them, the fit never reads them."""
+    from uavuq_bayes import datasets
+
+    truths = []
+    for path in paths:
+        entry = datasets.manifest_entry(path) or {}
+        truths.append({**entry.get("true_parameters", {}), **entry.get("process_noise", {}),
+                       **entry.get("measurement_noise", {})})  # fmt: skip
+    if not truths or any(t != truths[0] for t in truths):
+        return {}
+    return {k: float(v) for k, v in truths[0].items() if isinstance(v, (int, float))}
 
 
 def data_files(component: str) -> list[Path]:
@@ -46,7 +62,7 @@ def main() -> None:
     import arviz as az
     import numpy as np
 
-    from uavuq_bayes.inference.calibrate import calibrate, problem
+    from uavuq_bayes.inference.calibrate import calibrate
     from uavuq_bayes.report.calibration import parameter_names
 
     rows, recovery, held_out = [], [], []
@@ -58,30 +74,25 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             start = time.perf_counter()
             idata, gate = calibrate(
-                FITS[component][0], paths, Path(tmp) / "post.nc", chains=args.chains,
-                warmup=args.warmup, draws=args.draws, progress=False,
+                FITS[component][0], paths, Path(tmp) / "post.nc", params=FITS[component][2],
+                chains=args.chains, warmup=args.warmup, draws=args.draws,
             )  # fmt: skip
             wall = time.perf_counter() - start
         names = parameter_names(idata)
+        truth = manifest_truth(paths)
         for name in names:
-            if f"true_{name}" in idata.attrs:
-                true = float(idata.attrs[f"true_{name}"])
+            if name in truth:
                 lo, hi = np.quantile(idata.posterior[name].values, [0.05, 0.95])
-                inside = "yes" if lo <= true <= hi else "**no**"
+                inside = "yes" if lo <= truth[name] <= hi else "**no**"
                 recovery.append(
-                    f"| {component} | {name} | {true:.6g} | [{lo:.6g}, {hi:.6g}] | {inside} |"
+                    f"| {component} | {name} | {truth[name]:.6g} | [{lo:.6g}, {hi:.6g}] | {inside} |"
                 )
-        spec = problem(FITS[component][0], paths)
-        if "tests" in spec.data:  # the motor design: every 5th settled sample held out
-            held = np.asarray(spec.data["tests"].held_out)
-            for name, observed in spec.observed.items():
-                if observed is None:
-                    continue
-                draws = idata.posterior_predictive[name].values.reshape((-1, *held.shape))
-                lo, hi = np.quantile(draws, [0.05, 0.95], axis=0)
-                y = np.asarray(observed)
-                inside = ((y >= lo) & (y <= hi))[held]
-                held_out.append(f"| {component} | {name} | {held.sum()} | {inside.mean():.1%} |")
+        if "predictions" in idata.groups():  # the motor design: every 5th settled sample
+            for name, draws in idata.predictions.data_vars.items():
+                lo, hi = np.quantile(draws.values, [0.05, 0.95], axis=(0, 1))
+                y = idata.predictions_constant_data[name].values
+                inside = (y >= lo) & (y <= hi)
+                held_out.append(f"| {component} | {name} | {y.size} | {inside.mean():.1%} |")
         ess = az.ess(idata, var_names=names, method="bulk")
         ess_min = float(np.min([float(ess[n]) for n in names]))
         rows.append(

@@ -149,7 +149,7 @@ def test_short_fit_on_reduced_shipped_data_covers_the_true_parameters(short_test
     tests, observed = short_tests
     mcmc = MCMC(
         NUTS(pm.motor_model, dense_mass=True, regularize_mass_matrix=False,
-             init_strategy=init_to_median(num_samples=15)),  # as calibration_problem's options
+             init_strategy=init_to_median(num_samples=15)),  # as problems.MOTOR_SAMPLER
         num_warmup=300, num_samples=300, progress_bar=False,
     )  # fmt: skip
     mcmc.run(jax.random.key(1), tests, **observed)
@@ -183,13 +183,65 @@ def test_posterior_as_batched_motor_params_runs_the_physics_per_draw():
     )  # fmt: skip
 
 
-def test_calibration_problem_reads_the_truth_from_the_manifest():
+def test_motor_problem_holds_no_truth_and_stores_the_fitted_points_flat():
+    from uavuq_bayes.inference import problems
+
     paths = [DATA / SET_A.file_name(d) for d in SET_A.duties]
-    problem = pm.calibration_problem(paths)
-    assert problem.attrs["true_J"] == SET_A.motor.J
-    assert problem.attrs["true_sigma_current"] == SET_A.sigma_current
+    problem = problems.motor(paths)
+    assert not any(k.startswith("true_") for k in problem.attrs)
     assert problem.observed["speed_rad_s"].shape == (4, 501)
     assert set(problem.var_names) >= {"B", "J", "R_s", "L_M", "k_e", "sigma_omega"}
+    points = problem.labels.points["speed_rad_s"]
+    tests = problem.data["tests"]
+    assert np.array_equal(points.fitted, np.asarray(tests.speed_fit))
+    assert np.array_equal(points.held_out, np.asarray(tests.held_out))
+    assert points.coords["test"][2, 7] == paths[2].stem
+
+
+@pytest.fixture(scope="module")
+def saved_posterior(tmp_path_factory):
+    """A small fit of motor "a" cut to 150 ms (two tests), written and read back."""
+    import arviz as az
+
+    from uavuq_bayes.inference.calibrate import calibrate
+
+    folder = tmp_path_factory.mktemp("motor")
+    paths = []
+    for d in (0.5, 0.9):
+        path = folder / SET_A.file_name(d)
+        pd.read_csv(DATA / SET_A.file_name(d)).iloc[:151].to_csv(path, index=False)
+        paths.append(path)
+    out = folder / "motor.nc"
+    calibrate("motor", paths, out, chains=2, warmup=100, draws=100, seed=1)
+    return az.from_netcdf(out)
+
+
+def test_saved_motor_posterior_has_pointwise_log_likelihood_without_masked_points(
+    saved_posterior,
+):
+    import arviz as az
+
+    idata = saved_posterior
+    ll = idata.log_likelihood["speed_rad_s"]
+    assert ll.dims == ("chain", "draw", "point") and np.isfinite(ll.values).all()
+    assert (ll.values != 0).all()  # held-out and unsettled samples are dropped, not zeros
+    assert set(idata.observed_data["speed_rad_s"].coords) == {"test", "time_s"}
+    assert idata.posterior_predictive["speed_rad_s"].shape == ll.shape  # chain and draw kept
+    assert idata.predictions["speed_rad_s"].sizes["point_held_out"] > 0
+    assert list(idata.constant_data["duty"].values) == [0.5, 0.9]
+    assert idata.posterior["k_e"].attrs["uncertainty"] == "model_parameter"
+    loo = az.loo(idata, var_name="speed_rad_s", pointwise=True)
+    assert loo.n_data_points > 1 and np.isfinite(loo.pareto_k.values).all()
+    assert np.isfinite(az.loo_pit(idata, y="speed_rad_s")).all()
+
+
+def test_arviz_plots_run_on_a_saved_motor_posterior(saved_posterior):
+    import arviz as az
+    import matplotlib
+
+    matplotlib.use("Agg")
+    az.plot_ppc(saved_posterior, var_names=["speed_rad_s"], num_pp_samples=10)
+    az.plot_trace(saved_posterior, var_names=["B", "k_e"])
 
 
 def test_regenerating_a_shipped_file_gives_the_same_bytes():

@@ -126,7 +126,11 @@ class Optimum:
 
     x: np.ndarray
     potential: float
-    cov: np.ndarray  # inverse of the finite-difference Hessian
+    root: np.ndarray  # cov = root @ root.T, cov the inverse of the finite-difference Hessian
+
+    @property
+    def cov(self) -> np.ndarray:
+        return self.root @ self.root.T
 
     @property
     def log_mass(self) -> float:
@@ -171,9 +175,9 @@ def optima(
     for opt in sorted(found, key=lambda o: o.fun):
         if any(_within_one_sd(opt.x, m) for m in kept):
             continue
-        cov = _inverse_hessian(objective, opt)
-        if cov is not None:
-            kept.append(Optimum(np.asarray(opt.x, dtype=float), float(opt.fun), cov))
+        root = _inverse_hessian_root(objective, opt)
+        if root is not None:
+            kept.append(Optimum(np.asarray(opt.x, dtype=float), float(opt.fun), root))
     return sorted(kept, key=lambda m: -m.log_mass)
 
 
@@ -182,9 +186,9 @@ def _within_one_sd(x: np.ndarray, m: Optimum) -> bool:
     return float(d @ np.linalg.solve(m.cov, d)) < 1.0
 
 
-def _inverse_hessian(objective, opt) -> np.ndarray | None:
-    """Inverse of the central finite-difference Hessian at ``opt.x`` (steps of 1e-3 of BFGS's
-    scale estimates), or ``None`` where it is not positive definite."""
+def _inverse_hessian_root(objective, opt) -> np.ndarray | None:
+    """A square root of the inverse of the central finite-difference Hessian at ``opt.x``
+    (steps of 1e-3 of BFGS's scale estimates), or ``None`` where it is not positive definite."""
     x = opt.x
     h = 1e-3 * np.sqrt(np.clip(np.diag(np.atleast_2d(opt.hess_inv)), 1e-16, 1.0))
     points = np.concatenate([x + np.diag(h), x - np.diag(h)])
@@ -195,7 +199,7 @@ def _inverse_hessian(objective, opt) -> np.ndarray | None:
     eigval, eigvec = np.linalg.eigh(hessian)
     if not (np.all(np.isfinite(eigval)) and eigval.min() > 0.0):
         return None
-    return (eigvec / eigval) @ eigvec.T
+    return eigvec / np.sqrt(eigval)
 
 
 def start_points(
@@ -209,7 +213,7 @@ def start_points(
     rows = []
     for c in range(chains):
         m = plausible[c % len(plausible)]
-        rows.append(m.x + spread * np.linalg.cholesky(m.cov) @ z[c])
+        rows.append(m.x + spread * z[c] @ m.root.T)
     return np.stack(rows)
 
 
@@ -310,8 +314,8 @@ def start(
 
 
 def laplace(model, model_kwargs: Mapping, key, chains: int, starts: int = LAPLACE_STARTS):
-    """``(cov, init_params)`` of a :class:`Laplace` start, or ``None`` when no optimum has a
-    positive definite Hessian; ``init_params`` constrained-space-free (NUTS's coordinates)."""
+    """``(cov, init_params)`` of a dense :class:`Laplace` start, or ``None`` when no optimum
+    has a positive definite Hessian; ``init_params`` in NUTS's unconstrained coordinates."""
     s = start(model, model_kwargs, key, chains, Sampler(dense_mass=True, start=Laplace(starts)))
     if s.inverse_mass is None:
         return None
@@ -362,10 +366,19 @@ def sample(
         return init_kernel(begin.unravel(z), warmup, inverse_mass_matrix=mass,
                            rng_key=jax.random.split(k)[0], **options)  # fmt: skip
 
+    shapes = jax.eval_shape(begin.postprocess_fn, begin.unravel(jnp.asarray(begin.z0[0])))
+
+    def constrained(s):
+        # Only draws are constrained (and their deterministic sites computed): under warm-up
+        # the branch that returns zeros runs instead, as numpyro's MCMC skips them.
+        return jax.lax.cond(s.i > warmup, begin.postprocess_fn,
+                            lambda _: jax.tree.map(lambda a: jnp.zeros(a.shape, a.dtype), shapes),
+                            s.z)  # fmt: skip
+
     def chunk_one(state):
         def step(s, _):
             s = sample_kernel(s)
-            out = (begin.postprocess_fn(s.z), s.diverging, s.energy, s.potential_energy,
+            out = (constrained(s), s.diverging, s.energy, s.potential_energy,
                    s.num_steps, s.accept_prob, s.adapt_state.step_size)  # fmt: skip
             return s, out
 

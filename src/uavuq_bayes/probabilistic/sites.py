@@ -8,6 +8,8 @@ trace says what kind of uncertainty each draw is, and reports can split variance
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpyro
 
 from uavuq_bayes.uncertainty.taxonomy import get
@@ -44,3 +46,32 @@ def categories(model, *args, **kwargs) -> dict[str, str]:
         if category is not None:
             out[name] = category
     return out
+
+
+def _median(d):
+    try:
+        return d.icdf(0.5)
+    except NotImplementedError:
+        return d.mean
+
+
+def hold(fn=None, categories=(), values: Mapping | None = None):
+    """``fn`` with every unobserved sample site of an uncertainty category in ``categories``
+    held at a nominal value: ``values[name]`` where given, else its distribution's median.
+
+    One handler (numpyro's ``substitute``) in place of a flag per model: a forecast without
+    its ``model_parameter`` spread, a fault replication without its ``measure_equipment`` noise.
+    """
+    from numpyro import handlers
+
+    wanted = {getattr(c, "value", c) for c in categories}
+    values = dict(values or {})
+
+    def nominal(site):
+        if site["type"] != "sample" or site.get("is_observed"):
+            return None
+        if category_of(site) not in wanted:
+            return None
+        return values[site["name"]] if site["name"] in values else _median(site["fn"])
+
+    return handlers.substitute(fn, substitute_fn=nominal)
