@@ -48,8 +48,8 @@ def data_files(component: str) -> list[Path]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("components", nargs="*", default=["battery", "motor"],
-                        choices=list(FITS))  # fmt: skip
+    # No list default: argparse checks a nargs="*" default against the choices as one value.
+    parser.add_argument("components", nargs="*", choices=list(FITS))
     parser.add_argument("--chains", type=int, default=4)
     parser.add_argument("--warmup", type=int, default=1000)
     parser.add_argument("--draws", type=int, default=1000)
@@ -66,7 +66,7 @@ def main() -> None:
     from uavuq_bayes.report.calibration import parameter_names
 
     rows, recovery, held_out = [], [], []
-    for component in args.components:
+    for component in args.components or ["battery", "motor"]:
         paths = data_files(component)
         if not paths:
             rows.append(f"| {component} | no data in data/ | | | | |")

@@ -12,6 +12,7 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
+from uavuq_bayes import datasets
 from uavuq_bayes.cli import app
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.inference.calibrate import calibrate
@@ -68,8 +69,9 @@ def test_the_same_data_beside_its_manifest_or_alone_give_the_same_posterior(tmp_
     beside = tmp_path / "beside"
     beside.mkdir()
     path = cut(beside, "battery_cc_2a.csv")
-    entry = yaml.safe_load((DATA / "MANIFEST.yaml").read_text())["battery_cc_2a.csv"]
-    (beside / "MANIFEST.yaml").write_text(yaml.safe_dump({"battery_cc_2a.csv": entry}))
+    entry = yaml.safe_load((DATA / "MANIFEST.yaml").read_text())["files"]["battery_cc_2a.csv"]
+    (beside / "MANIFEST.yaml").write_text(yaml.safe_dump({"files": {path.name: entry}}))
+    assert datasets.manifest_entry(path)["true_parameters"]["t_diffusion"] == 7.42e6
     lone = tmp_path / "lone"
     lone.mkdir()
     shutil.copy(path, lone)

@@ -59,9 +59,12 @@ import numpy as np
 import numpyro
 import numpyro.distributions as dist
 import scipy.linalg
+from numpyro import handlers
+from numpyro.infer.reparam import Reparam
 
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.physics import battery as bat
+from uavuq_bayes.probabilistic.sites import sample
 from uavuq_bayes.uncertainty.taxonomy import get
 
 CALIBRATED = ("q_mobile", "R_o")
@@ -480,18 +483,24 @@ def _to_coordinate(name: str) -> list:
     return [t.ExpTransform().inv, t.AffineTransform(-math.log(centre) / scale, 1.0 / scale)]
 
 
+class _Coordinate(Reparam):
+    """numpyro reparameterisation of a parameter site onto its NUTS coordinate ``<name>_z``:
+    the site's prior carried exactly through :func:`_to_coordinate`, the parameter the
+    deterministic image of the coordinate."""
+
+    def __call__(self, name, fn, obs):
+        if obs is not None:
+            raise ValueError(f"{name}: an observed site has no NUTS coordinate")
+        to_z = dist.transforms.ComposeTransform(_to_coordinate(name))
+        z = numpyro.sample(f"{name}_z", dist.TransformedDistribution(fn, to_z),
+                           infer={"uncertainty": get(name).category.value})  # fmt: skip
+        return None, to_z.inv(z)
+
+
 def _parameter(name: str):
-    """Site ``name``: its registry prior, carried exactly to the NUTS coordinate ``name_z``."""
-    z = numpyro.sample(
-        f"{name}_z",
-        dist.TransformedDistribution(get(name).prior(), _to_coordinate(name)),
-        infer={"uncertainty": get(name).category.value},
-    )
-    if name in SOFTPLUS_SCALES:
-        value = SOFTPLUS_SCALES[name] * jax.nn.softplus(z)
-    else:
-        value = _centre(get(name).prior()) * jnp.exp(LOG_SCALES[name] * z)
-    return numpyro.deterministic(name, value)
+    """Site ``name`` with its registry prior, sampled on its NUTS coordinate ``name_z``."""
+    with handlers.reparam(config={name: _Coordinate()}):
+        return sample(name)
 
 
 def battery_model(data: BatteryData, fixed: bat.BatteryParams, voltage_v=None):
