@@ -498,6 +498,9 @@ def report(
     run_dir: Path = typer.Argument(..., help="A run directory written by `uavuq run`."),
 ) -> None:
     """Re-execute the report notebooks on RUN_DIR and rebuild RUN_DIR/report.html."""
+    from uavuq_bayes import extras
+
+    extras.REPORT.check("uavuq report")
     from uavuq_bayes.report.notebooks import build_report
 
     path = build_report(run_dir, log=lambda message: typer.echo(message, err=True))

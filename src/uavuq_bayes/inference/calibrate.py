@@ -7,7 +7,7 @@ data files and the user's parameter file; :func:`calibrate` runs NUTS on it, gat
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import arviz as az

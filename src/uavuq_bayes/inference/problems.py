@@ -169,8 +169,8 @@ def battery(paths: Sequence[Path], params: str | Path | None = None) -> Calibrat
         "calibrated": list(pb.CALIBRATED),
         "block_samples": pb.BLOCK,
         "charge_fraction": pb.CHARGE_FRACTION,
-        "likelihood": "block-mean Kalman filter, Eq. (2) process noise linearised on the "
-        "noise-free path",
+        "likelihood": "block-mean extended Kalman filter, Eq. (2) process noise; voltage "
+        "relinearised at each block's predicted q_s_p deviation",
     }
     return CalibrationProblem(
         model=pb.battery_model,
