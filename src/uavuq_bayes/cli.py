@@ -178,7 +178,7 @@ def simulate_battery(
     it was asked to (the cell empty, the solver's step limit, no EOD with --until-eod) says on
     stderr where and why.
     """
-    from uavuq_bayes import inputs, io, solve
+    from uavuq_bayes import inputs, io, physical, solve
     from uavuq_bayes.physics import battery as bat
 
     if t_end is None and not until_eod:
@@ -190,7 +190,7 @@ def simulate_battery(
         outputs.add(out, "--out")
         if plot is not None:
             outputs.add(plot, "--plot")
-        cell = bat.validate(
+        cell = physical.check(
             build_params(bat.BatteryParams, read_params_file(params, "battery"), str(params)),
             str(params or "defaults"),
         )
@@ -223,6 +223,7 @@ POWERTRAIN_SECTIONS = ("motor", "esc", "propeller", "battery")
 def read_powertrain_params(path: Path | None, with_battery: bool):
     """PowertrainParams from a YAML file with sections motor/esc/propeller/battery and an
     optional top-level ``n_series`` (all optional; defaults: physics/powertrain.py)."""
+    from uavuq_bayes import physical
     from uavuq_bayes.physics import battery as bat
     from uavuq_bayes.physics import esc, motor, powertrain, propeller
 
@@ -244,16 +245,16 @@ def read_powertrain_params(path: Path | None, with_battery: bool):
         raise InputError(f"{source}: n_series must be a positive integer, got {n_series!r}")
     where = source if path is not None else "defaults"
     return powertrain.PowertrainParams(
-        battery=bat.validate(
+        battery=physical.check(
             build_params(bat.BatteryParams, sections["battery"], f"{source} [battery]"), where
         )
         if with_battery
         else None,
-        esc=esc.validate(build_params(esc.ESCParams, sections["esc"], f"{source} [esc]"), where),
-        motor=motor.validate(
+        esc=physical.check(build_params(esc.ESCParams, sections["esc"], f"{source} [esc]"), where),
+        motor=physical.check(
             build_params(motor.MotorParams, sections["motor"], f"{source} [motor]"), where
         ),
-        propeller=propeller.validate(
+        propeller=physical.check(
             build_params(propeller.PropellerParams, sections["propeller"], f"{source} [propeller]"),
             where,
         ),

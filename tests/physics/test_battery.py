@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uavuq_bayes import inputs, solve
+from uavuq_bayes import inputs, physical, solve
 from uavuq_bayes.physics import battery as bat
 
 progpy_models = pytest.importorskip("progpy.models")
@@ -117,6 +117,6 @@ def test_validate_rejects_negative_resistance_and_zero_capacity():
     from uavuq_bayes.errors import InputError
 
     with pytest.raises(InputError, match="R_o must be positive"):
-        bat.validate(dataclasses.replace(DEFAULT, R_o=-0.1))
+        physical.check(dataclasses.replace(DEFAULT, R_o=-0.1))
     with pytest.raises(InputError, match="q_mobile must be positive"):
-        bat.validate(dataclasses.replace(DEFAULT, q_mobile=0.0))
+        physical.check(dataclasses.replace(DEFAULT, q_mobile=0.0))

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import uavuq_bayes  # noqa: F401  (float64)
+from uavuq_bayes import physical
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.physics import esc, motor
 
@@ -126,12 +127,12 @@ def test_max_switching_dt_is_a_tenth_of_the_carrier_period():
 
 def test_validate_rejects_impossible_parameters():
     with pytest.raises(InputError, match="f_st must be positive"):
-        esc.validate(esc.ESCParams(f_st=-1.0), "p.yaml")
+        physical.check(esc.ESCParams(f_st=-1.0), "p.yaml")
     with pytest.raises(InputError, match="3x3"):
-        esc.validate(esc.ESCParams(switch_matrix=[[1.0, -1.0]]), "p.yaml")
+        physical.check(esc.ESCParams(switch_matrix=[[1.0, -1.0]]), "p.yaml")
     with pytest.raises(ValueError, match="commutation"):
         esc.ESCParams(commutation="sensorless")
-    assert esc.validate(esc.ESCParams()) is not None
+    assert physical.check(esc.ESCParams()) is not None
 
 
 def test_pwm_signals_refuse_a_mode_they_do_not_resolve():

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import uavuq_bayes  # noqa: F401  (float64)
+from uavuq_bayes import physical
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.physics import motor as mot
 
@@ -171,7 +172,7 @@ def test_mechanical_spin_up_rises_to_omega_n_faster_with_smaller_inertia():
 def test_validate_rejects_non_positive_parameters():
     for name in mot.POSITIVE_FIELDS:
         with pytest.raises(InputError, match=f"{name} must be positive"):
-            mot.validate(mot.MotorParams(**{name: 0.0}), "motor.yaml")
+            physical.check(mot.MotorParams(**{name: 0.0}), "motor.yaml")
     with pytest.raises(InputError, match="pole_pairs"):
-        mot.validate(mot.MotorParams(pole_pairs=0))
-    assert mot.validate(PARAMS) is PARAMS
+        physical.check(mot.MotorParams(pole_pairs=0))
+    assert physical.check(PARAMS) is PARAMS

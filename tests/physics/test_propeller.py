@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import uavuq_bayes  # noqa: F401  (float64)
+from uavuq_bayes import physical
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.physics import propeller as prop
 
@@ -25,7 +26,7 @@ def test_load_torque_grows_with_the_square_of_speed_and_opposes_rotation():
 
 def test_validate_rejects_impossible_values():
     with pytest.raises(InputError, match="D must be positive"):
-        prop.validate(prop.PropellerParams(D=0.0), "p.yaml")
+        physical.check(prop.PropellerParams(D=0.0), "p.yaml")
     with pytest.raises(InputError, match="c_q must be non-negative"):
-        prop.validate(prop.PropellerParams(c_q=-1.0), "p.yaml")
-    assert prop.validate(prop.PropellerParams(c_q=0.0)).C_q == 0.0
+        physical.check(prop.PropellerParams(c_q=-1.0), "p.yaml")
+    assert physical.check(prop.PropellerParams(c_q=0.0)).C_q == 0.0

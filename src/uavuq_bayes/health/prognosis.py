@@ -49,7 +49,7 @@ import jax.numpy as jnp
 import numpy as np
 import xarray as xr
 
-from uavuq_bayes import io, parallel, solve
+from uavuq_bayes import io, parallel, physical, solve
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.health.state_estimation import Flight, StateBelief, filter_states
 from uavuq_bayes.inputs import Piecewise
@@ -557,7 +557,7 @@ def read_posterior(path: str | Path) -> tuple[xr.Dataset, bat.BatteryParams]:
     _check_variables(posterior, str(path))
     batched = battery_params_from_posterior(idata)
     cell = dataclasses.replace(batched, **{k: float(posterior[k].mean()) for k in CALIBRATED})
-    return posterior, bat.validate(cell, str(path))
+    return posterior, physical.check(cell, str(path))
 
 
 def summary_path(path: str | Path) -> Path:

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from pydantic import Field, create_model
 
-from uavuq_bayes import datasets, settings
+from uavuq_bayes import datasets, physical, settings
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.inference import nuts
 from uavuq_bayes.physics import battery as bat
@@ -105,7 +105,7 @@ def read_params(path: str | Path | None, component: str, model) -> dict:
 def battery_fixed(params: str | Path | None = None) -> bat.BatteryParams:
     """Cell parameters a battery fit holds fixed: ``params`` over the defaults."""
     values = read_params(params, "battery", BatteryFixed)
-    return bat.validate(bat.BatteryParams(**values), str(params or "battery defaults"))
+    return physical.check(bat.BatteryParams(**values), str(params or "battery defaults"))
 
 
 def params_json(params: bat.BatteryParams) -> str:
@@ -202,7 +202,7 @@ def motor(paths: Sequence[Path], params: str | Path | None = None) -> Calibratio
     """The motor fit of ``uavuq fit motor``: every file a spin-up test of the same motor."""
     fixed = read_params(params, "motor", MotorFixed)
     pole_pairs = fixed.pop("pole_pairs", mot.MotorParams.pole_pairs)
-    propeller = prop.validate(prop.PropellerParams(**fixed), str(params))
+    propeller = physical.check(prop.PropellerParams(**fixed), str(params))
     frames = [datasets.load_motor(p) for p in paths]
     names = [Path(p).stem for p in paths]
     tests, observed = pm.spin_up_tests(frames, names, pole_pairs=pole_pairs)

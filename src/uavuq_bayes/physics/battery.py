@@ -35,6 +35,8 @@ initial charges) are properties, computed on demand and never stored twice.
 
 from __future__ import annotations
 
+import math
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -218,18 +220,17 @@ def state_of_charge(params: BatteryParams, x: jax.Array) -> jax.Array:
     return (q_n - params.q_max * params.x_n_min) / params.q_mobile
 
 
-def validate(params: BatteryParams, source: str = "battery parameters") -> BatteryParams:
-    """Raise :class:`~uavuq_bayes.errors.InputError` for physically impossible values."""
-    from uavuq_bayes.errors import InputError
-
+def problems(params: BatteryParams) -> list[str]:
+    """What is physically impossible in ``params`` (empty: nothing); see :mod:`uavuq_bayes.physical`."""
+    out = []
     for name in POSITIVE_FIELDS:
         value = float(getattr(params, name))
-        if not value > 0.0:
-            raise InputError(f"{source}: {name} must be positive, got {value:g}")
+        if not (value > 0.0 and math.isfinite(value)):
+            out.append(f"{name} must be positive, got {value:g}")
     for name in ("x_n_max", "x_p_max", "vol_s_fraction", "alpha"):
         value = float(getattr(params, name))
         if not 0.0 < value <= 1.0:
-            raise InputError(f"{source}: {name} must lie in (0, 1], got {value:g}")
+            out.append(f"{name} must lie in (0, 1], got {value:g}")
     if not float(params.x_n_max) > float(params.x_n_min):
-        raise InputError(f"{source}: x_n_max must exceed 1 - x_p_max")
-    return params
+        out.append("x_n_max must exceed 1 - x_p_max")
+    return out

@@ -194,17 +194,16 @@ def signals(params: ESCParams, ts, V, duty, theta_e=None, mode: Mode = _SWITCHIN
     return jax.vmap(at)(ts, theta)
 
 
-def validate(params: ESCParams, source: str = "ESC parameters") -> ESCParams:
-    """Raise :class:`~uavuq_bayes.errors.InputError` for impossible values."""
-    from uavuq_bayes.errors import InputError
-
+def problems(params: ESCParams) -> list[str]:
+    """What is impossible in ``params`` (empty: nothing); see :mod:`uavuq_bayes.physical`."""
+    out = []
     for name in ("f", "f_st"):
         value = float(getattr(params, name))
         if not value > 0.0 or not math.isfinite(value):
-            raise InputError(f"{source}: {name} must be positive, got {value:g}")
+            out.append(f"{name} must be positive, got {value:g}")
     sm = params.switch_matrix
     if sm.shape != (3, 3):
-        raise InputError(f"{source}: switch_matrix must be 3x3, got shape {tuple(sm.shape)}")
-    if not bool(jnp.all(jnp.isfinite(sm))):
-        raise InputError(f"{source}: switch_matrix has a non-finite element")
-    return params
+        out.append(f"switch_matrix must be 3x3, got shape {tuple(sm.shape)}")
+    elif not bool(jnp.all(jnp.isfinite(sm))):
+        out.append("switch_matrix has a non-finite element")
+    return out

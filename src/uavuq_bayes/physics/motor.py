@@ -207,16 +207,13 @@ def dq_magnetic_energy(params: MotorParams, x: jax.Array) -> jax.Array:
     return 0.75 * params.L_M * (x[I_Q] ** 2 + x[I_D] ** 2)
 
 
-def validate(params: MotorParams, source: str = "motor parameters") -> MotorParams:
-    """Raise :class:`~uavuq_bayes.errors.InputError` for physically impossible values."""
-    from uavuq_bayes.errors import InputError
-
+def problems(params: MotorParams) -> list[str]:
+    """What is physically impossible in ``params`` (empty: nothing); see :mod:`uavuq_bayes.physical`."""
+    out = []
     for name in POSITIVE_FIELDS:
         value = float(getattr(params, name))
         if not value > 0.0 or not math.isfinite(value):
-            raise InputError(f"{source}: {name} must be positive, got {value:g}")
+            out.append(f"{name} must be positive, got {value:g}")
     if not isinstance(params.pole_pairs, int) or params.pole_pairs < 1:
-        raise InputError(
-            f"{source}: pole_pairs must be a positive integer, got {params.pole_pairs!r}"
-        )
-    return params
+        out.append(f"pole_pairs must be a positive integer, got {params.pole_pairs!r}")
+    return out

@@ -36,15 +36,15 @@ def load_torque(params: PropellerParams, omega) -> jax.Array:
     return params.C_q * omega * abs(omega)
 
 
-def validate(params: PropellerParams, source: str = "propeller parameters") -> PropellerParams:
-    """Raise :class:`~uavuq_bayes.errors.InputError` for impossible values (``c_q = 0``: no load)."""
-    from uavuq_bayes.errors import InputError
-
+def problems(params: PropellerParams) -> list[str]:
+    """What is impossible in ``params`` (``c_q = 0``, no load, is allowed); see
+    :mod:`uavuq_bayes.physical`."""
+    out = []
     c_q = float(params.c_q)
     if not (c_q >= 0.0 and math.isfinite(c_q)):
-        raise InputError(f"{source}: c_q must be non-negative, got {c_q:g}")
+        out.append(f"c_q must be non-negative, got {c_q:g}")
     for name in ("rho", "D"):
         value = float(getattr(params, name))
         if not (value > 0.0 and math.isfinite(value)):
-            raise InputError(f"{source}: {name} must be positive, got {value:g}")
-    return params
+            out.append(f"{name} must be positive, got {value:g}")
+    return out
