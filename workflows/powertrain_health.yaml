@@ -13,6 +13,9 @@ steps:
     id: battery
     component: battery
     data: [../data/battery_cc_2a.csv, ../data/battery_cc_4a.csv, ../data/battery_step.csv]
+    # What the bench already knows of this cell (its diffusion time), held fixed; the rest of
+    # the cell is the BatteryParams defaults. The fit reads nothing of data/MANIFEST.yaml.
+    params: ../data/battery_params.yaml
     chains: 4
     warmup: 1000
     draws: 1000
