@@ -44,10 +44,10 @@ def main() -> None:
     from battery_truth import simulator
 
     from uavuq_bayes import datasets
-    from uavuq_bayes.inference import sbc
+    from uavuq_bayes.inference import problems, sbc
     from uavuq_bayes.probabilistic import battery
 
-    problem = battery.calibration_problem([args.data])
+    problem = problems.battery([args.data], ROOT / "data" / "battery_params.yaml")
     data, fixed = problem.data["data"], problem.data["fixed"]
     if args.charge_fraction is not None:
         frame = datasets.load_battery(args.data)
@@ -59,7 +59,7 @@ def main() -> None:
     result = sbc.run(problem.model, {"data": data, "fixed": fixed}, "voltage_v",
                      battery.PARAMETER_NAMES, replications=args.replications,
                      warmup=args.warmup, draws=args.draws, seed=args.seed,
-                     nuts_options=problem.nuts_options, simulator=simulate, batch=args.batch,
+                     sampler=problem.sampler, simulator=simulate, batch=args.batch,
                      log=print, checkpoint=lambda partial: partial.per_replication().to_csv(
                          args.out.with_suffix(".partial.csv"), index=False))  # fmt: skip
     source = "Euler-Maruyama of Eq. (2)" if simulate else "the model (BlockKalman.sample)"

@@ -80,17 +80,16 @@ def main() -> None:
     from _common import report_sbc
 
     from uavuq_bayes import datasets
-    from uavuq_bayes.inference import sbc
-    from uavuq_bayes.probabilistic import motor
+    from uavuq_bayes.inference import problems, sbc
 
-    problem = motor.calibration_problem(args.data)
+    problem = problems.motor(args.data)
     observed = [name for name, value in problem.observed.items() if value is not None]
     simulate = None
     if args.data_from == "truth":
         simulate = switching_simulator([datasets.load_motor(p) for p in args.data])
     result = sbc.run(problem.model, problem.data, observed, problem.var_names,
                      replications=args.replications, warmup=args.warmup, draws=args.draws,
-                     seed=args.seed, nuts_options=problem.nuts_options, simulator=simulate,
+                     seed=args.seed, sampler=problem.sampler, simulator=simulate,
                      batch=args.batch, log=print,
                      checkpoint=lambda partial: partial.per_replication().to_csv(
                          args.out.with_suffix(".partial.csv"), index=False))  # fmt: skip

@@ -198,9 +198,10 @@ def coverage(args):
     from uavuq_bayes.health import metrics
     from uavuq_bayes.health import prognosis as pg
     from uavuq_bayes.inference import nuts
+    from uavuq_bayes.inference.problems import BATTERY_SAMPLER
     from uavuq_bayes.load_models import MissionLoad, read_mission
     from uavuq_bayes.physics import battery as bat
-    from uavuq_bayes.probabilistic.battery import NUTS_OPTIONS, battery_model, prepare
+    from uavuq_bayes.probabilistic.battery import battery_model, prepare
     from uavuq_bayes.uncertainty import taxonomy
 
     out = Path(args.out)
@@ -232,8 +233,8 @@ def coverage(args):
         seed = int(np.asarray(jax.random.key_data(k_fit))[-1] % 2**31)
         idata = nuts.fit(
             battery_model, {"data": data, "fixed": fixed}, {"voltage_v": voltage},
+            dataclasses.replace(BATTERY_SAMPLER, max_tree_depth=args.depth),
             chains=2, warmup=args.draws, draws=args.draws, seed=seed, prior_draws=10,
-            predictive_draws=10, max_tree_depth=args.depth, progress=False, **NUTS_OPTIONS,
         )  # fmt: skip
         fit_s = time.perf_counter() - start
         rhat = {k: float(v) for k, v in az.rhat(idata.posterior).data_vars.items()}

@@ -46,12 +46,12 @@ def main() -> None:
 
     import uavuq_bayes  # noqa: F401  (float64)
     from uavuq_bayes import datasets
-    from uavuq_bayes.inference import nuts
+    from uavuq_bayes.inference import nuts, problems
     from uavuq_bayes.probabilistic import battery as pb
     from uavuq_bayes.uncertainty.taxonomy import get
 
     frame = datasets.load_battery(args.data)
-    fixed, _ = pb.fixed_parameters([args.data])
+    fixed = problems.battery_fixed(args.data.parent / "battery_params.yaml")
     kwargs = {} if args.charge_fraction is None else {"charge_fraction": args.charge_fraction}
     data, _ = pb.prepare([frame], fixed, **kwargs)
     simulate = simulator(frame, fixed, charge_fraction=args.charge_fraction)

@@ -9,7 +9,7 @@ import pytest
 
 import uavuq_bayes  # noqa: F401  (float64)
 from uavuq_bayes.errors import InputError
-from uavuq_bayes.inference import sbc
+from uavuq_bayes.inference import nuts, sbc
 
 N = 8  # observations per data set (a constant: model arguments are traced under jit)
 
@@ -49,10 +49,10 @@ def test_sbc_ranks_of_an_exact_fit_are_uniform(right):
 
 
 def test_sbc_from_laplace_starts_is_uniform_too():
-    """The fits start as nuts.fit(laplace_start=True) starts them: its own BFGS mode and
+    """The fits start as nuts.fit with a Laplace start starts them: its own BFGS mode and
     Hessian per data set."""
-    options = {"laplace_start": True, "laplace_starts": 3, "dense_mass": True}
-    result = sbc.run(_normal_model, {}, "y", ["mu", "sigma"], nuts_options=options, **RUN)
+    sampler = nuts.Sampler(dense_mass=True, start=nuts.Laplace(starts=3))
+    result = sbc.run(_normal_model, {}, "y", ["mu", "sigma"], sampler=sampler, **RUN)
     tests = result.uniformity(bins=5)
     assert (tests["chi2_p"] > 0.01).all() and (tests["ks_p"] > 0.01).all(), tests
 

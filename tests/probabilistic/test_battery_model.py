@@ -12,10 +12,13 @@ import pytest
 from numpyro.infer import Predictive
 
 from uavuq_bayes import datasets, inputs, solve
+from uavuq_bayes.inference import problems
 from uavuq_bayes.physics import battery as bat
 from uavuq_bayes.probabilistic import battery as pb
 
 DATA = Path(__file__).resolve().parents[2] / "data"
+# What the shipped bench tests hold fixed: the params file a user writes (never the manifest).
+FIXED = problems.battery_fixed(DATA / "battery_params.yaml")
 CELL = bat.BatteryParams(t_diffusion=7.42e6, q_mobile=7420.0, R_o=0.123)
 PROFILE = inputs.piecewise([0.0, 300.0, 700.0, 760.0], [2.0, 4.0, 0.0, 3.0])
 
@@ -117,7 +120,7 @@ def test_cell_voltage_follows_the_equilibrium_potential_off_the_noise_free_path(
     zero deviation; within 20 uV of (A.6) over +-10 C (the Eq. (2) deviation of q_s_p is about
     6 C at the shipped noise) on the blocks the fit uses, where the linearisation is off by more."""
     path = DATA / "battery_cc_2a.csv"
-    fixed, _ = pb.fixed_parameters([path])
+    fixed = FIXED
     data, _ = pb.prepare([datasets.load_battery(path)], fixed)
     _, cell = pb.block_voltage(fixed, data)
     blocks = cell.blocks()
@@ -139,7 +142,7 @@ def test_cell_voltage_follows_the_equilibrium_potential_off_the_noise_free_path(
 def test_prior_predictive_1000_draws_are_finite_and_cell_like():
     path = DATA / "battery_cc_2a.csv"
     frames = [datasets.load_battery(path)]
-    fixed, _ = pb.fixed_parameters([path])
+    fixed = FIXED
     data, observed = pb.prepare(frames, fixed)
     draws = Predictive(pb.battery_model, num_samples=1000)(jax.random.PRNGKey(0), data, fixed)
     v = np.asarray(draws["voltage_v"])
@@ -154,22 +157,15 @@ def test_prior_predictive_1000_draws_are_finite_and_cell_like():
     assert inside > 0.95, inside
 
 
-def test_fixed_parameters_come_from_the_manifest_and_posterior_params_batch():
-    fixed, truth = pb.fixed_parameters([DATA / "battery_cc_2a.csv"])
+def test_fixed_parameters_come_from_the_params_file_and_posterior_params_batch():
+    fixed = FIXED
     assert float(fixed.t_diffusion) == 7.42e6 and float(fixed.q_mobile) == 7600.0
-    assert truth == {
-        "q_mobile": 7420.0,
-        "R_o": 0.123,
-        "sigma_v": 0.004,
-        "sigma_q_sp": 0.5,
-        "sigma_q_bp": 1.0,
-    }
     import arviz as az
 
     idata = az.from_dict(
         posterior={"q_mobile": np.full((2, 3), 7400.0), "R_o": np.full((2, 3), 0.12)}
     )
-    idata.attrs["fixed_parameters"] = pb.params_json(fixed)
+    idata.attrs["fixed_parameters"] = problems.params_json(fixed)
     params = pb.battery_params_from_posterior(idata)
     eod = jax.vmap(
         lambda p: bat.voltage(p, bat.initial_state(p)), in_axes=(pb.batch_axes(params),)
@@ -197,7 +193,7 @@ def test_nuts_coordinates_leave_the_posterior_of_the_parameters_unchanged():
     from numpyro.infer.util import log_density
 
     path = DATA / "battery_cc_2a.csv"
-    fixed, _ = pb.fixed_parameters([path])
+    fixed = FIXED
     data, observed = pb.prepare([datasets.load_battery(path)], fixed)
     kwargs = {"data": data, "fixed": fixed, "voltage_v": observed}
     rng = np.random.default_rng(1)
@@ -221,7 +217,7 @@ def test_prior_draws_of_the_parameters_follow_the_registry_priors():
     from uavuq_bayes.uncertainty.taxonomy import get
 
     path = DATA / "battery_cc_2a.csv"
-    fixed, _ = pb.fixed_parameters([path])
+    fixed = FIXED
     data, _ = pb.prepare([datasets.load_battery(path)], fixed)
     draws = Predictive(pb.battery_model, num_samples=4000)(jax.random.PRNGKey(3), data, fixed)
     for name in pb.PARAMETER_NAMES:

@@ -201,7 +201,7 @@ def run(
     draws: int = 1000,
     n_ranks: int = 99,
     seed: int = 0,
-    nuts_options: Mapping | None = None,
+    sampler: nuts.Sampler | None = None,
     fit_model: Callable | None = None,
     simulator: Simulator | None = None,
     batch: int = 10,
@@ -213,11 +213,10 @@ def run(
     ``observed`` names the observation keyword, or several (all drawn from the prior
     predictive together, e.g. speed and current of the motor model).
 
-    ``nuts_options``: the problem's NUTS settings (``target_accept``, ``dense_mass``,
-    ``forward_mode``, ``regularize_mass_matrix``, ``max_tree_depth``, ``laplace_start``,
-    ``laplace_starts``), applied as :func:`~uavuq_bayes.inference.nuts.fit` applies them: with
-    ``laplace_start`` each fit starts from its own Laplace approximation (the best of
-    ``laplace_starts`` BFGS runs from the same prior start points). ``fit_model``: fit another
+    ``sampler``: the problem's NUTS settings (:class:`~uavuq_bayes.inference.nuts.Sampler`,
+    default numpyro's), applied as :func:`~uavuq_bayes.inference.nuts.fit` applies them: with a
+    :class:`~uavuq_bayes.inference.nuts.Laplace` start each fit starts from its own Laplace
+    approximation (the best of its ``starts`` BFGS runs from the same prior start points). ``fit_model``: fit another
     model than the one that made the data (default ``model``) — a negative control: a fit
     model that differs from the generating one must fail the tests. ``simulator``: data of
     each replication from :data:`Simulator` given its prior draw, in place of the model's
@@ -226,13 +225,9 @@ def run(
     which for small models costs little more than one fit. ``checkpoint`` is called with the
     result so far after every batch (a long run then leaves what it has done).
     """
-    options = dict(nuts_options or {})
-    laplace_start = bool(options.pop("laplace_start", False))
-    starts = int(options.pop("laplace_starts", nuts.LAPLACE_STARTS))
-    unknown = set(options) - {"target_accept", "dense_mass", "forward_mode",
-                              "regularize_mass_matrix", "max_tree_depth"}  # fmt: skip
-    if unknown:
-        raise InputError(f"sbc: unknown NUTS option(s) {', '.join(sorted(unknown))}")
+    sampler = nuts.Sampler() if sampler is None else sampler
+    laplace_start = isinstance(sampler.start, nuts.Laplace)
+    starts = sampler.start.starts if laplace_start else 1
     if n_ranks > draws:
         raise InputError(f"sbc: n_ranks ({n_ranks}) exceeds the draws per fit ({draws})")
     names = (observed,) if isinstance(observed, str) else tuple(observed)
@@ -249,8 +244,7 @@ def run(
         ys = {name: np.stack([np.asarray(m[name]) for m in made]) for name in names}
         log(f"sbc: {replications} data sets simulated, {time.perf_counter() - t_start:.0f} s")
     fit_model = fit_model or model
-    forward = bool(options.get("forward_mode", False))
-    dense = bool(options.get("dense_mass", False))
+    forward, dense = sampler.forward_mode, sampler.dense_mass
     kwargs0 = {**data, **{name: y[0] for name, y in ys.items()}}
     info = initialize_model(k_init, fit_model, model_kwargs=kwargs0,
                             init_strategy=init_to_median(num_samples=15), dynamic_args=True,
@@ -285,10 +279,10 @@ def run(
         kw = {**data, **y}
         state = init_kernel(
             unravel(z0), warmup, inverse_mass_matrix=inverse_mass, dense_mass=dense,
-            target_accept_prob=float(options.get("target_accept", 0.8)),
-            max_tree_depth=int(options.get("max_tree_depth", 10)),
+            target_accept_prob=sampler.target_accept,
+            max_tree_depth=sampler.max_tree_depth,
             forward_mode_differentiation=forward,
-            regularize_mass_matrix=bool(options.get("regularize_mass_matrix", True)),
+            regularize_mass_matrix=sampler.regularize_mass_matrix,
             model_kwargs=kw, rng_key=key,
         )  # fmt: skip
 

@@ -3,8 +3,8 @@
 Generative story, top to bottom in :func:`battery_model`:
 
 1. ``q_mobile`` and ``R_o`` from their registry priors (log-normal about the datasheet
-   values); every other cell parameter is fixed (``fixed``: the data's manifest values, else
-   the defaults). The cell starts rested and fully charged.
+   values); every other cell parameter is fixed (``fixed``: the user's parameter file, else
+   the defaults; never a generator's truth). The cell starts rested and fully charged.
 2. The noise-free trajectory under the measured current (:func:`block_voltage`).
 3. Eq. (2) process noise ``sigma_q_sp``, ``sigma_q_bp`` on the positive-electrode charges and
    voltage-sensor noise ``sigma_v``: the observed block means ``voltage_v`` are distributed as
