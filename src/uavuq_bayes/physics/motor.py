@@ -93,8 +93,8 @@ def back_emf_shape(theta_e) -> jax.Array:
     """Unit trapezoids ``(f_a, f_b, f_c)`` at electrical angle ``theta_e`` (rad), shape (3,)."""
     shifted = jnp.stack([theta_e, theta_e - 2.0 * math.pi / 3.0, theta_e - 4.0 * math.pi / 3.0])
     # Angular distance from the centre (pi/3) of the flat top, in [0, pi].
-    # Wrapped by floor, not jnp.mod: XLA's float remainder cost 7 ns an element against 0.2 ns,
-    # and a vmapped batch of averaged-mode spin-ups ran 2.7x slower with it (2026-12-15).
+    # Wrapped by floor, not jnp.mod: XLA's float remainder is far slower in the hot loop
+    # (benchmarks/RESULTS.md, "Powertrain").
     z = (shifted - math.pi / 3.0 + math.pi) / (2.0 * math.pi)
     distance = jnp.abs(2.0 * math.pi * (z - jnp.floor(z)) - math.pi)
     return jnp.clip((math.pi / 2.0 - distance) / (math.pi / 6.0), -1.0, 1.0)

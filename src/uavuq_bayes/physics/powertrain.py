@@ -371,10 +371,8 @@ def simulate_powertrain(
     mode steps at ``dt`` (default ``1 / (20 f_st)``), which must divide ``dt_save``; the other
     modes are adaptive (diffrax Tsit5 at ``rtol``, ``atol``; ``max_steps``), or, if ``dt`` is
     given, take fixed classical RK4 steps of ``dt_save / ceil(dt_save / dt)`` (at most ``dt``)
-    in a ``lax.scan``. :class:`Averaged`, default motor, 12 V, ``dt = 1e-4``: speeds within 3.4e-4
-    of a tight adaptive solve after the first 50 ms, and a vmapped batch about 15x faster than
-    with adaptive steps and 3.9-4.9x faster than with diffrax's fixed-step Tsit5 at the same step
-    and accuracy (benchmarks/RESULTS.md).
+    in a ``lax.scan`` (accuracy and cost against adaptive and diffrax fixed-step solves:
+    benchmarks/RESULTS.md, "Powertrain"; tests/physics/test_powertrain.py checks its order).
     Raises ``ValueError`` for an unusable setup.
     Traceable in ``params``, ``duty``, ``supply_voltage`` and ``y0`` (jit, vmap, grad).
     """

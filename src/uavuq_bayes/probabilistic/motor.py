@@ -106,8 +106,8 @@ def _transient_plain(theta, duty, voltage, grid: _Grid) -> jax.Array:
         return y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4), None
 
     def period(y, _):
-        # Not unrolled: unrolling the n_sub steps (as before 2026-12-15) doubled both the
-        # compile time (3.2 -> 6.4 s) and the run time (1.7 -> 3.6 ms) of the fit's gradient.
+        # Not unrolled: unrolling the n_sub steps makes the fit's gradient slower both to
+        # compile and to run (benchmarks/HISTORY.md, "Fit").
         y = jax.lax.scan(rk4, y, None, length=grid.n_sub)[0]
         return y, y
 
@@ -339,9 +339,7 @@ def spin_up_tests(
 
 
 # Compiled as a unit (inlined under an outer jit): numpyro runs the model eagerly to find
-# its sites and starting point, which op by op compiled hundreds of one-op kernels: its model
-# initialisation took 21.2 s without the jit, 12.5 s with it (measured before nuts.laplace
-# skipped numpyro's gradient check, which took it to 3.4 s).
+# its sites and starting point, which op by op would compile hundreds of one-op kernels.
 @eqx.filter_jit
 def tests_means(motor: mot.MotorParams, tests: SpinUpTests, propeller=None):
     """:func:`spin_up_means` of every test: ``(speed, current)``, each ``(test, sample)``."""
