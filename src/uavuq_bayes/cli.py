@@ -354,50 +354,12 @@ uncertainty_app = typer.Typer(
 app.add_typer(uncertainty_app, name="uncertainty")
 
 
-TABLE_WIDTH = 100  # columns of `uavuq uncertainty list`: fits a 100-column terminal
-
-
-def registry_table(width: int = TABLE_WIDTH) -> str:
-    """The uncertainty registry, grouped by category (Figure 1) under its space (Figure 2),
-    one quantity a line with where it enters wrapped beneath, within ``width`` columns."""
-    import textwrap
-
-    from uavuq_bayes.uncertainty import taxonomy as tx
-
-    header = ("name", "component", "unit", "distribution")
-    groups = []
-    for macro in tx.MACROS:
-        for category in tx.TAXONOMY[macro]:
-            rows = [
-                (q.name, q.component, q.unit, tx.describe(q.prior()), q.enters)
-                for q in tx.select(category=category)
-            ]
-            if rows:
-                groups.append((category, rows))
-    every = [r for _, rows in groups for r in rows]
-    widths = [max(len(r[j]) for r in (header, *every)) for j in range(len(header))]
-
-    def line(cells):
-        return "  ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)).rstrip()[:width]
-
-    lines = [line(header), "  ".join("-" * w for w in widths)[:width]]
-    for category, rows in groups:
-        lines += ["", f"{category.value} ({category.space.value} space)"]
-        for *cells, enters in rows:
-            lines.append(line(cells))
-            lines += textwrap.wrap(
-                f"enters: {enters}", width, initial_indent="    ", subsequent_indent="      "
-            )
-    missing = [c.value for c in tx.Category if not tx.select(category=c)]
-    if missing:
-        lines += [""] + textwrap.wrap(f"not represented: {', '.join(missing)}", width)
-    return "\n".join(lines)
-
-
 @uncertainty_app.command("list")
 def uncertainty_list() -> None:
     """Print every registered uncertain quantity: category, space, prior, where it enters."""
-    typer.echo(registry_table())
+    from uavuq_bayes.uncertainty.taxonomy import table
+
+    typer.echo(table())
 
 
 @app.command("run")

@@ -95,9 +95,11 @@ def test_eq3_eta_prior_has_unit_mean_factor():
 
 def test_table_lists_every_quantity_grouped_by_branch_and_names_the_empty_leaves():
     text = taxonomy.table()
-    rows = text.splitlines()[2:]
-    names = [r.split()[0] for r in rows if r and not r.startswith("not represented")]
-    assert set(names) == set(REGISTRY)
+    lines = text.splitlines()
+    assert max(len(line) for line in lines) <= taxonomy.TABLE_WIDTH
+    names = [line.split()[0] for line in lines[2:] if line and not line.startswith(" ")
+             and not line.endswith(" space)") and not line.startswith("not represented")]  # fmt: skip
+    assert sorted(names) == sorted(REGISTRY)
     macros = [taxonomy.get(n).category.macro for n in names]
     assert macros == sorted(macros, key=taxonomy.MACROS.index)  # model, method, measure, input
     assert "LogNormal(median=7600, sigma_ln=0.05)" in text

@@ -244,24 +244,40 @@ def select(
     )
 
 
-def table() -> str:
-    """The registry as a text table grouped by Figure 1's branches (Figure 3's map)."""
-    header = ("name", "category", "space", "component", "unit", "distribution", "enters")
-    rows = [
-        (q.name, q.category.value, q.category.space.value, q.component, q.unit,
-         describe(q.prior()), q.enters)
-        for macro in MACROS
-        for category in TAXONOMY[macro]
-        for q in select(category=category)
-    ]  # fmt: skip
-    widths = [max(len(r[j]) for r in (header, *rows)) for j in range(len(header))]
-    lines = [
-        "  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip()
-        for row in (header, *rows)
-    ]
-    lines.insert(1, "  ".join("-" * w for w in widths))
+TABLE_WIDTH = 100  # columns of `uavuq uncertainty list`: fits a 100-column terminal
+
+
+def table(width: int = TABLE_WIDTH) -> str:
+    """The registry as text (Figure 3's map): grouped by category (Figure 1) under its space
+    (Figure 2), one quantity a line with where it enters wrapped beneath, within ``width``
+    columns; the leaves no quantity represents are named at the end."""
+    import textwrap
+
+    header = ("name", "component", "unit", "distribution")
+    groups = []
+    for macro in MACROS:
+        for category in TAXONOMY[macro]:
+            rows = [
+                (q.name, q.component, q.unit, describe(q.prior()), q.enters)
+                for q in select(category=category)
+            ]
+            if rows:
+                groups.append((category, rows))
+    every = [r for _, rows in groups for r in rows]
+    widths = [max(len(r[j]) for r in (header, *every)) for j in range(len(header))]
+
+    def line(cells):
+        return "  ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)).rstrip()[:width]
+
+    lines = [line(header), "  ".join("-" * w for w in widths)[:width]]
+    for category, rows in groups:
+        lines += ["", f"{category.value} ({category.space.value} space)"]
+        for *cells, enters in rows:
+            lines.append(line(cells))
+            lines += textwrap.wrap(
+                f"enters: {enters}", width, initial_indent="    ", subsequent_indent="      "
+            )
     missing = [c.value for c in Category if not select(category=c)]
     if missing:
-        lines.append("")
-        lines.append(f"not represented: {', '.join(missing)}")
+        lines += [""] + textwrap.wrap(f"not represented: {', '.join(missing)}", width)
     return "\n".join(lines)
