@@ -87,7 +87,7 @@ def plot_confusion(confusion: pd.DataFrame, path) -> None:
 
 def plot_delays(delays: pd.DataFrame, detection: pd.DataFrame, path) -> None:
     """Detection delays (s) of the detected runs, per fault type against magnitude; above each
-    box the share of the replications detected (``detection``: the detection.csv table)."""
+    panel, in red, the share of the replications detected (``detection``: the detection.csv table)."""
     kinds = list(dict.fromkeys(detection["fault"][detection["fault"] != "none"]))
     fig, axes = _grid(max(1, len(kinds)))
     for ax, kind in zip(axes, kinds, strict=False):
@@ -103,10 +103,11 @@ def plot_delays(delays: pd.DataFrame, detection: pd.DataFrame, path) -> None:
         ax.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
         ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         for k, missed in enumerate(table["missed_detection_rate"], start=1):
+            # Inside the top of the panel, clear of its title.
             ax.annotate(f"{1 - missed:.0%}", (k, 1.0), xycoords=("data", "axes fraction"),
-                        xytext=(0, 2), textcoords="offset points", ha="center", va="bottom",
-                        fontsize=8)  # fmt: skip
-    fig.suptitle("Detection delay of the detected runs (share detected above each box)")
+                        xytext=(0, -3), textcoords="offset points", ha="center", va="top",
+                        fontsize=8, color="C3")  # fmt: skip
+    fig.suptitle("Detection delay of the detected runs (share detected at the top of each panel)")
     _save(fig, path)
 
 
@@ -136,5 +137,6 @@ def plot_indicator_bounds(bounds: dict, path) -> None:
             a.axvline(onset, color=colors[kind], ls=":", lw=0.8)
     ax.set_yscale("symlog", linthresh=1.0)
     ax.set(ylim=(0.0, None), ylabel="indicator G", xlabel="time (s)")
-    axes[0].legend(fontsize=7, ncol=4, loc="upper left")
+    # Above the panels, off the residuals.
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside upper center", ncol=4, fontsize=7)
     _save(fig, path)

@@ -81,7 +81,8 @@ def plot_forecast_fan(ds, path, *, v_eod: float = 3.0, eod_true: float | None = 
         if eod_true is not None:
             ax.axvline(eod_true, color="k", lw=1.2, label="true EOD")
     ax_e.set_xlim(t_pred, right)
-    ax_v.legend(loc="lower left", fontsize=8)
+    # Above the panels, off the bands and the cut-off line.
+    fig.legend(*ax_v.get_legend_handles_labels(), loc="outside upper center", ncol=4, fontsize=8)
     _save(fig, path)
 
 
