@@ -86,7 +86,7 @@ def plot_confusion(confusion: pd.DataFrame, path) -> None:
 
 
 def plot_delays(delays: pd.DataFrame, detection: pd.DataFrame, path) -> None:
-    """Detection delays (s) of the detected runs, per fault type against magnitude; above each
+    """Detection delays (s) of the detected runs, per fault type against magnitude; at the top of each
     panel, in red, the share of the replications detected (``detection``: the detection.csv table)."""
     kinds = list(dict.fromkeys(detection["fault"][detection["fault"] != "none"]))
     fig, axes = _grid(max(1, len(kinds)))
