@@ -26,7 +26,7 @@ def reduced_workflow(folder: Path) -> Path:
     campaign = folder / "tiny_campaign.yaml"
     campaign.write_text(yaml.safe_dump(TINY_CAMPAIGN))
     for step in spec["steps"]:
-        for key in ("data", "profile", "flight"):
+        for key in ("data", "params", "profile", "flight"):
             if key in step:
                 value = step[key]
                 step[key] = (
