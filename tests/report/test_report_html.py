@@ -2,26 +2,24 @@
 on it, and its first screen prints the run's own forecast, assessment and posterior numbers
 above every diagnostic section."""
 
-import html as html_lib
-import json
 import re
 
 import pandas as pd
 import pytest
 
+from tests.report.first_screen import (
+    assert_prints_the_assessment,
+    assert_prints_the_forecast,
+    first_screen,
+)
 from uavuq_bayes.report import format as fmt
 from uavuq_bayes.report import notebooks, summary
 
 
 @pytest.fixture(scope="module")
 def report(small_run):
-    path = notebooks.build_report(small_run)
-    text = path.read_text()
-    first = text.index('id="Calibration"')  # the first notebook's heading
-    # The first screen as a reader sees it: cells and items apart, inline markup gone.
-    blocks = re.sub(r"</?(td|th|tr|li|p|h\d|ul|table|div)\b[^>]*>", " ", text[:first])
-    plain = html_lib.unescape(re.sub(r"<[^>]+>", "", blocks))
-    return small_run, text, " ".join(plain.split())
+    text = notebooks.build_report(small_run).read_text()
+    return small_run, text, first_screen(text)
 
 
 def test_the_shipped_notebooks_are_found_in_the_package_and_all_run(report):
@@ -35,31 +33,14 @@ def test_the_shipped_notebooks_are_found_in_the_package_and_all_run(report):
 
 def test_the_first_screen_prints_the_forecast_csv_numbers(report):
     run, _, first = report
-    rows = pd.read_csv(run / "forecast.csv").set_index("quantity")
-    eod = rows.loc["eod_s"]
-    assert f"P(mission completed) = {fmt.percent(rows.loc['p_complete', 'mean'])}" in first
-    assert (
-        f"End of discharge: {fmt.number(eod['median'])} s "
-        f"(90 %: {fmt.number(eod['q05'])}–{fmt.number(eod['q95'])} s)"
-    ) in first
-    charge = rows.loc["charge_left_c"]
-    assert f"Charge left at the profile's end: {fmt.number(charge['median'])} C" in first
+    charge = pd.read_csv(run / "forecast.csv").set_index("quantity").loc["charge_left_c"]
+    assert pd.notna(charge["median"])  # so the charge left is among what is checked
+    assert_prints_the_forecast(run, first)
 
 
 def test_the_first_screen_prints_the_assessment_numbers(report):
     run, _, first = report
-    far = json.loads((run / "assessment" / "summary.json").read_text())["false_alarm_rate"]
-    assert f"False-alarm rate per healthy run: {fmt.percent(far['measured_on_test'])}" in first
-    lo, hi = far["ci95"]
-    assert (
-        f"95 %: {fmt.percent(lo)}–{fmt.percent(hi)}, {far['test_runs']} healthy test runs" in first
-    )
-    detection = pd.read_csv(run / "assessment" / "detection.csv")
-    for _, row in detection[detection["fault"] != "none"].iterrows():
-        cells = [row["fault"].replace("_", " "), fmt.number(row["magnitude"]),
-                 fmt.percent(1 - row["missed_detection_rate"]),
-                 fmt.number(row["detection_delay_mean_s"]), fmt.percent(row["isolation_accuracy"])]  # fmt: skip
-        assert all(cell in first for cell in cells), cells
+    assert_prints_the_assessment(run, first)
 
 
 def test_the_first_screen_gives_the_posteriors_own_gate_and_what_each_parameter_learned(report):
