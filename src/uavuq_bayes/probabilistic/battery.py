@@ -135,7 +135,7 @@ def _discretise(a: np.ndarray, h: float):
     return scipy.linalg.expm(a * h), out
 
 
-def _prepare_one(params, time, current, voltage, block, charge_fraction):
+def _prepare_one(params, time, current, voltage, block, charge_fraction, process_noise=True):
     h = np.diff(time)
     i = current[1:]
     lam = (1.0 / float(params.v_s) + 1.0 / float(params.v_b)) / float(params.t_diffusion)
@@ -167,6 +167,9 @@ def _prepare_one(params, time, current, voltage, block, charge_fraction):
         np.zeros((m, 3, 3)),
     )
     for b, (s, e) in enumerate(zip(starts, ends, strict=True)):
+        if not process_noise:
+            phi[b] = np.eye(2)
+            continue
         # (eps_k, S_k): the deviation since the block start and its running sum, per source.
         cov = [np.zeros((4, 4)), np.zeros((4, 4))]
         power, row_sum = np.eye(2), np.zeros(2)
@@ -212,8 +215,12 @@ def prepare(
     *,
     block: int = BLOCK,
     charge_fraction: float = CHARGE_FRACTION,
+    process_noise: bool = True,
 ) -> tuple[BatteryData, jax.Array]:
     """Block statistics of validated discharge frames; returns ``(data, voltage_v)``.
+
+    ``process_noise=False`` leaves the Eq. (2) block transition and covariances out (identity
+    and zeros), for a model without that noise.
 
     ``frames`` have ``time_s, current_a, voltage_v`` (:func:`uavuq_bayes.datasets.load_battery`);
     the cell of ``fixed`` starts each at rest, fully charged, at ``time_s[0]``.
@@ -228,6 +235,7 @@ def prepare(
             frame["voltage_v"].to_numpy(float),
             block,
             charge_fraction,
+            process_noise,
         )
         if part["voltage_v"].size < 2:
             raise InputError(f"{name}: fewer than two blocks of {block} samples to fit")
@@ -270,9 +278,10 @@ def prepare(
     return data, jnp.asarray(np.concatenate([p["voltage_v"] for p in parts]))
 
 
-def _experiment_voltage(params: bat.BatteryParams, d: dict):
-    """Block-mean voltage (V) and state ``(M, 8)`` along the noise-free path, one experiment."""
-    x0 = bat.initial_state(params)
+def _experiment_voltage(params: bat.BatteryParams, d: dict, soc=1.0):
+    """Block-mean voltage (V) and state ``(M, 8)`` along the noise-free path, one experiment
+    that starts rested at state of charge ``soc``."""
+    x0 = bat.initial_state(params, soc)
     lo, hi = _EDGE * params.q_s_max, (1.0 - _EDGE) * params.q_s_max
     q_s_p = jnp.clip(x0[bat.Q_S_P] + d["dq_s_p"], lo, hi)
     q_s_n = jnp.clip(x0[bat.Q_S_N] + d["dq_s_n"], lo, hi)
