@@ -422,9 +422,20 @@ def fit(
     warmup: int = typer.Option(1000, help="Warm-up iterations per chain."),
     draws: int = typer.Option(1000, help="Posterior draws per chain."),
     seed: int = typer.Option(0, help="Random seed."),
+    ocv: bool = typer.Option(
+        False,
+        "--ocv",
+        help="Battery: calibrate the cell's open-circuit voltage too (a new cell; needs a "
+        "low-rate test among --data, which alone makes it a new cell).",
+    ),
     force: bool = typer.Option(False, help="Overwrite an existing --out."),
 ) -> None:
-    """Calibrate a component to data by NUTS; exit 3 if the diagnostics gate fails."""
+    """Calibrate a component to data by NUTS; exit 3 if the diagnostics gate fails.
+
+    A battery fit whose --data hold a low-rate (OCV, 9 h or longer) test is a new cell: the
+    OCV curve from that test, then NUTS on the other tests (constant-current discharges,
+    pulse trains with rests) with the OCV stage's posterior as prior.
+    """
     from uavuq_bayes import io, parallel
     from uavuq_bayes.progress import reporter
 
@@ -439,10 +450,11 @@ def fit(
         result = {}
 
         def run_fit(tmp):
-            result["gate"] = calibrate(
+            idata, result["gate"] = calibrate(
                 component, data, tmp, params=params, chains=chains, warmup=warmup, draws=draws,
-                seed=seed, force=True, progress=report,
-            )[1]  # fmt: skip
+                seed=seed, force=True, ocv=ocv, progress=report,
+            )  # fmt: skip
+            result["new_cell"] = idata.attrs.get("model") == "new cell"
             report("writing", 0, 0)
 
         try:
@@ -451,8 +463,25 @@ def fit(
             report.finish()
     gate = result["gate"]
     typer.echo(f"wrote {out}; {gate.message()}")
+    if result["new_cell"]:
+        _say_what_the_data_taught(out)
     if not gate.passed:
         raise typer.Exit(EXIT_GATE_FAILED)
+
+
+def _say_what_the_data_taught(path: Path) -> None:
+    """Per parameter of a new cell's fit, its prior-to-posterior contraction; those the tests
+    did not inform named on stderr."""
+    from uavuq_bayes.report.calibration import Informed
+    from uavuq_bayes.report.summary import read_fit
+
+    parameters = read_fit(path, {}).parameters
+    for p in parameters:
+        typer.echo(f"  {p.name}: {p.posterior_mean:.5g} +- {p.posterior_sd:.2g} {p.unit}, "
+                   f"contraction {p.contraction:.2f} ({p.informed.value})")  # fmt: skip
+    blind = [p.name for p in parameters if p.informed is Informed.NOT_INFORMED]
+    if blind:
+        note(f"not informed by these tests (the posterior is the prior): {', '.join(blind)}")
 
 
 @app.command("report")

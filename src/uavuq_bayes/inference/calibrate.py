@@ -21,14 +21,19 @@ COMPONENTS = tuple(BUILDERS)
 
 
 def problem(
-    component: str, paths: Sequence[str | Path], params: str | Path | None = None
-) -> CalibrationProblem:
-    """The calibration problem of ``component`` ("battery" or "motor") on ``paths``."""
+    component: str, paths: Sequence[str | Path], params: str | Path | None = None,
+    *, ocv: bool = False,
+) -> CalibrationProblem:  # fmt: skip
+    """The calibration problem of ``component`` ("battery" or "motor") on ``paths``;
+    ``ocv``: the battery's OCV parameters asked for (a new cell: its low-rate test needed)."""
     if component not in BUILDERS:
         raise InputError(f"unknown component {component!r} (calibratable: {', '.join(BUILDERS)})")
     if not paths:
         raise InputError(f"fit {component}: give at least one --data file")
-    return BUILDERS[component]([Path(p) for p in paths], params)
+    if ocv and component != "battery":
+        raise InputError(f"fit {component}: --ocv applies to the battery only")
+    extra = {"ocv": True} if ocv else {}
+    return BUILDERS[component]([Path(p) for p in paths], params, **extra)
 
 
 def calibrate(
@@ -42,18 +47,21 @@ def calibrate(
     draws: int = 1000,
     seed: int = 0,
     force: bool = False,
+    ocv: bool = False,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> tuple[az.InferenceData, diagnostics.GateResult]:
     """Fit ``component`` to ``paths`` by NUTS, write ``out`` (NetCDF) and return the gate.
 
     ``params``: a YAML parameter file whose values the fit holds fixed (section
-    ``battery:``/``motor:`` or top level); ``progress(phase, done, total)`` or ``None``.
+    ``battery:``/``motor:`` or top level); ``ocv``: calibrate the battery's open-circuit
+    voltage too (a new cell; without a low-rate test among ``paths`` that is bad input: one
+    among them makes it a new cell anyway); ``progress(phase, done, total)`` or ``None``.
     """
     for name, value in (("chains", chains), ("warmup", warmup), ("draws", draws)):
         if value < 1:
             raise InputError(f"--{name} must be at least 1, got {value}")
     io.check_writable(out, force)
-    spec = problem(component, paths, params)
+    spec = problem(component, paths, params, ocv=ocv)
     idata = nuts.fit(
         spec.model,
         spec.data,

@@ -74,6 +74,19 @@ BatteryFixed = _fixed_fields_model(
 )
 
 
+# A new cell's fit calibrates more of the cell (inference/new_cell.py): those fields too are
+# refused in its parameter file.
+NewCellFixed = _fixed_fields_model(
+    "NewCellFixed",
+    bat.BatteryParams,
+    (*pb.PARAMETER_NAMES, "t_diffusion", "t_sp", "t_sn", "U_0p", "A_p", "x_p_max", "x_n_max"),
+    {
+        **{n: {"gt": 0.0} for n in bat.POSITIVE_FIELDS},
+        **{n: {"gt": 0.0, "le": 1.0} for n in _FRACTIONS},
+    },
+)
+
+
 class MotorFixed(settings.Settings):
     """What a motor fit holds fixed besides its calibrated parameters."""
 
@@ -136,10 +149,24 @@ def _padded(columns: Sequence[np.ndarray]) -> np.ndarray:
     return out
 
 
-def battery(paths: Sequence[Path], params: str | Path | None = None) -> CalibrationProblem:
+def battery(
+    paths: Sequence[Path], params: str | Path | None = None, *, ocv: bool = False
+) -> CalibrationProblem:
     """The battery fit of ``uavuq fit battery``: every file a discharge of the same cell, fully
-    charged and rested at its first row; the cell's fixed parameters from ``params``."""
+    charged and rested at its first row; the cell's fixed parameters from ``params``.
+
+    With a low-rate (OCV) test among the files, or ``ocv=True``, the cell is a new one: its
+    OCV curve, usable charge, initial states, ``R_o``, diffusion and overpotential time
+    constants are calibrated in two stages (:mod:`uavuq_bayes.inference.new_cell`); without,
+    the cell's OCV and dynamics are held fixed and ``q_mobile``, ``R_o`` calibrated."""
+    from uavuq_bayes.inference import new_cell
+
     frames = [datasets.load_battery(p) for p in paths]
+    low = new_cell.split_tests(frames, paths, ocv)
+    if low is not None:
+        new_cell.check_tests(frames, paths)
+        fixed = read_params(params, "battery", NewCellFixed)
+        return new_cell.problem(paths, frames, low, fixed, params)
     fixed = battery_fixed(params)
     names = [Path(p).stem for p in paths]
     data, voltage = pb.prepare(frames, fixed, names)
