@@ -9,7 +9,9 @@ category of Figure 1 (:data:`SOURCES`):
 * the future load — the mission plan times per-phase multipliers (:mod:`uavuq_bayes.load_models`,
   ``input_operational``);
 * the state at the prediction time ``t_pred`` — a fully charged cell at ``t_pred = 0``, or,
-  given the flight so far, a draw from the filtered state (``input_initial_condition``).
+  given the flight so far, a draw from the filtered state (``input_initial_condition``);
+* for a new cell's fit (:mod:`uavuq_bayes.probabilistic.new_cell`): its OCV and time constants
+  per draw, and its OU model discrepancy in the voltage, a path per sample (``model_abstraction``).
 
 Process noise, integrated exactly in its slow mode. Eq. (2)'s independent shocks on the surface
 and bulk charges split into two modes of the linear surface-bulk exchange (A.2, A.3): the total
@@ -67,14 +69,22 @@ POSTERIOR_VARS = PARAMETER_NAMES
 PARAMETER_VARS = CALIBRATED
 NOISE_VARS = ("sigma_q_sp", "sigma_q_bp")
 STATE_SITE = "soc_0"  # the registry's initial-condition entry (initial state of charge/charges)
+# A new cell's fit (uavuq_bayes.probabilistic.new_cell) calibrates more of the cell, has an OU
+# model discrepancy (sigma_d, ell_d) in place of Eq. (2) noise: drawn where the file has them.
+CELL_VARS = ("t_diffusion", "t_sp", "t_sn", "U_0p", "A_p")
+DISCREPANCY_VARS = ("sigma_d", "ell_d")
+REQUIRED_VARS = ("q_mobile", "R_o")
+NEW_CELL_UNITS = {"t_diffusion": "s", "t_sp": "s", "t_sn": "s", "U_0p": "V", "A_p": "J/mol",
+                  "sigma_d": "V", "ell_d": "s"}  # fmt: skip
 
 Category = taxonomy.Category
 
 # Category of every random quantity a forecast draws, read from the registry.
 SOURCES: Mapping[str, Category] = {
     name: taxonomy.get(name).category
-    for name in (*PARAMETER_VARS, *NOISE_VARS, LOAD_SITE, STATE_SITE)
-}
+    for name in (*PARAMETER_VARS, *NOISE_VARS, LOAD_SITE, STATE_SITE, *CELL_VARS[:3],
+                 *DISCREPANCY_VARS)
+} | {"U_0p": Category.MODEL_PARAMETER, "A_p": Category.MODEL_PARAMETER}  # fmt: skip
 CATEGORIES: tuple[Category, ...] = tuple(dict.fromkeys(SOURCES.values()))
 
 NOISE_DT = 60.0  # s, grid of the Brownian path of the slow process-noise mode
@@ -86,36 +96,47 @@ CHUNK = 4096  # samples integrated at once: bounds the solver's working memory
 MEMORY_FRACTION = 0.25  # of the machine's memory, the most a forecast's samples may hold
 
 
+def _drawn(posterior: xr.Dataset) -> tuple[str, ...]:
+    """The variables a forecast draws from ``posterior``: those of a shipped-cell fit, or of a
+    new cell's (no Eq. (2) noise; its cell variables and discrepancy)."""
+    if "sigma_d" in posterior.data_vars:
+        return (*REQUIRED_VARS, *(n for n in CELL_VARS + DISCREPANCY_VARS if n in posterior))
+    return POSTERIOR_VARS
+
+
 def _check_variables(posterior: xr.Dataset, source: str) -> None:
-    missing = [name for name in POSTERIOR_VARS if name not in posterior.data_vars]
+    missing = [name for name in _drawn(posterior) if name not in posterior.data_vars]
     if missing:
         raise InputError(f"{source}: missing posterior variable(s) {', '.join(missing)}")
 
 
 def posterior_draws(posterior: xr.Dataset, n: int, key: jax.Array, source: str = "posterior"):
-    """``n`` joint draws of :data:`POSTERIOR_VARS` from a ``(chain, draw)`` posterior.
+    """``n`` joint draws of :data:`POSTERIOR_VARS` (or a new cell's variables) from a
+    ``(chain, draw)`` posterior; a new cell's Eq. (2) noise scales are zero.
 
     Draws are picked at random, without replacement when ``n`` does not exceed the posterior's
     size, so the joint dependence between parameters is kept.
     """
     _check_variables(posterior, source)
     flat = {}
-    for name in POSTERIOR_VARS:
+    for name in _drawn(posterior):
         da = posterior[name]
         extra = [d for d in da.dims if d not in ("chain", "draw")]
-        if extra:
+        if extra and name != "A_p":
             raise InputError(f"{source}: {name} must be a scalar per draw, has dims {extra}")
         values = np.asarray(da.stack(s=[d for d in ("chain", "draw") if d in da.dims]), float)
         if not np.all(np.isfinite(values)):
             raise InputError(f"{source}: {name} has non-finite draws")
-        if np.any(values < 0) or (name in PARAMETER_VARS and np.any(values <= 0)):
+        positive = name in (*PARAMETER_VARS, *CELL_VARS[:3], "ell_d")
+        if name not in ("U_0p", "A_p") and np.any(values <= 0 if positive else values < 0):
             raise InputError(f"{source}: {name} has draws that are not positive")
-        flat[name] = values.reshape(-1)
-    total = flat[POSTERIOR_VARS[0]].size
+        flat[name] = values.T if extra else values.reshape(-1)
+    total = flat["q_mobile"].size
     if n < 1:
         raise InputError(f"number of samples must be positive, got {n}")
     index = np.asarray(jax.random.choice(key, total, (n,), replace=n > total))
-    return {name: jnp.asarray(values[index]) for name, values in flat.items()}
+    out = {name: jnp.asarray(values[index]) for name, values in flat.items()}
+    return {**{name: jnp.zeros(n) for name in NOISE_VARS if name not in out}, **out}
 
 
 def _hermite(w: jax.Array, dt: float, s: jax.Array) -> jax.Array:
@@ -150,26 +171,34 @@ def _simulate(
     ``save_ts[k_end]`` (the mission's end; NaN once EOD has come) of each sample."""
 
     def one(x0_i, draw, w, m):
-        cell = dataclasses.replace(params, q_mobile=draw["q_mobile"], R_o=draw["R_o"])
+        fields = {k: draw[k] for k in (*PARAMETER_VARS, *CELL_VARS) if k in draw}
+        cell = dataclasses.replace(params, **fields)
         load = Piecewise(plan.times, plan.values * m, plan.kind)
         beta_scale = jnp.sqrt(draw["sigma_q_sp"] ** 2 + draw["sigma_q_bp"] ** 2)
         e = slow_mode(cell)
+        w, delta = w[0], w[1]  # the slow mode's unit Brownian path, the discrepancy's path (V)
 
         def state(t, y):
             return y + beta_scale * _hermite(w, noise_dt, jnp.maximum(t - t0, 0.0)) * e
+
+        def volts(t, y):
+            # The model discrepancy is in the measured voltage, not in the cell's state: the
+            # load's current (power / voltage) sees the model's voltage.
+            s = jnp.maximum(t - t0, 0.0)
+            return bat.voltage(cell, state(t, y)) + _hermite(delta, noise_dt, s)
 
         def vector_field(t, y, args):
             x = state(t, y)
             return bat.derivatives(cell, x, load.current(t, bat.voltage(cell, x)))
 
         def eod(t, y, args):
-            return bat.voltage(cell, state(t, y)) - cell.V_EOD
+            return volts(t, y) - cell.V_EOD
 
         sol = solve.solve(
             vector_field, x0_i, t_max, saveat=save_ts, event=eod, rtol=rtol, atol=rtol,
             jump_ts=plan.jump_times, max_steps=MAX_STEPS, t0=t0,
         )  # fmt: skip
-        v = jax.vmap(lambda t, y: bat.voltage(cell, state(t, y)))(save_ts, sol.ys[:-1])
+        v = jax.vmap(volts)(save_ts, sol.ys[:-1])
         # After an event diffrax stores the event time in the first unreached slot: mask it too.
         reached = sol.ts[:-1] == save_ts
         soc_end = bat.state_of_charge(cell, state(save_ts[k_end], sol.ys[k_end]))
@@ -187,9 +216,9 @@ def _grid_points(t_max: float, noise_dt: float) -> int:
 
 
 def sample_bytes(mission: MissionLoad, *, n_save: int = N_SAVE, noise_dt: float = NOISE_DT) -> int:
-    """Bytes a forecast holds per sample at most: the voltage fan, the Brownian path to
-    :data:`T_LIMIT`, multipliers, states and draws, twice (the Dataset and its file)."""
-    floats = n_save + _grid_points(T_LIMIT, noise_dt) + mission.n_phases + 2 * 8 + 16
+    """Bytes a forecast holds per sample at most: the voltage fan, the Brownian and discrepancy
+    paths to :data:`T_LIMIT`, multipliers, states and draws, twice (the Dataset and its file)."""
+    floats = n_save + 2 * _grid_points(T_LIMIT, noise_dt) + mission.n_phases + 2 * 8 + 32
     return 2 * 8 * floats
 
 
@@ -320,12 +349,22 @@ def draw_sources(
     e_load = jax.random.normal(k_load, (n, mission.n_phases))
     z_state = jax.random.normal(k_state, (n, len(bat.STATE_NAMES)))
 
-    draws = {name: jnp.asarray(draws[name]) for name in (*PARAMETER_VARS, *NOISE_VARS)}
+    names = (*PARAMETER_VARS, *NOISE_VARS, *CELL_VARS, *DISCREPANCY_VARS)
+    draws = {name: jnp.asarray(draws[name]) for name in names if name in draws}
     params_frozen = SOURCES["q_mobile"] in frozen
     if params_frozen:
-        draws.update({name: jnp.full(n, jnp.mean(draws[name])) for name in PARAMETER_VARS})
+        draws.update({name: jnp.broadcast_to(jnp.mean(draws[name], axis=0), draws[name].shape)
+                      for name in (*PARAMETER_VARS, *CELL_VARS) if name in draws})  # fmt: skip
+    delta = jnp.zeros_like(brownian)
+    if "sigma_d" in draws:
+        from uavuq_bayes.probabilistic.new_cell import ou_path
+
+        steps = jnp.full(brownian.shape, noise_dt)
+        delta = jax.vmap(ou_path)(jax.random.split(jax.random.fold_in(k_noise, 1), n), steps,
+                                  draws["sigma_d"], draws["ell_d"])  # fmt: skip
     if SOURCES["sigma_q_sp"] in frozen:
-        brownian = jnp.zeros_like(brownian)
+        brownian, delta = jnp.zeros_like(brownian), jnp.zeros_like(delta)
+    brownian = jnp.stack([brownian, delta], axis=1)
     if SOURCES[LOAD_SITE] in frozen:
         e_load = jnp.zeros_like(e_load)
     multipliers = mission.multipliers(e_load, None if observation is None else observation.known)
@@ -438,6 +477,8 @@ def _dataset(mission, src, eod, voltage, soc_end, save_ts, t_pred, t_max, frozen
             "R_o": tagged(draws["R_o"], "sample", "ohm", "R_o", "posterior draw"),
             "sigma_q_sp": tagged(draws["sigma_q_sp"], "sample", "C/s^0.5", "sigma_q_sp", "posterior draw, Eq. (2)"),
             "sigma_q_bp": tagged(draws["sigma_q_bp"], "sample", "C/s^0.5", "sigma_q_bp", "posterior draw, Eq. (2)"),
+            **{k: tagged(draws[k], ("sample", "rk_term")[: np.ndim(draws[k])], NEW_CELL_UNITS[k], k,
+                         "posterior draw, new cell") for k in NEW_CELL_UNITS if k in draws},
             "load_multiplier": tagged(src["multipliers"], ("sample", "phase"), "-", LOAD_SITE, "future load / plan, per phase"),
             "x_pred": tagged(src["x0"], ("sample", "state"), "", STATE_SITE, "cell state at t_pred"),
         },
@@ -480,15 +521,8 @@ def summary(ds: xr.Dataset) -> list[dict]:
     that complete the mission; NaN when none does)."""
     names = ["eod_s"] + (["remaining_s"] if ds.attrs["t_pred_s"] > 0 else [])
     rows = [_row(name, np.asarray(ds[name])) for name in names]
-    rows.append(
-        {
-            "quantity": "p_complete",
-            "mean": ds.attrs["p_complete"],
-            "median": np.nan,
-            "q05": np.nan,
-            "q95": np.nan,
-        }
-    )
+    nan = {"median": np.nan, "q05": np.nan, "q95": np.nan}
+    rows.append({"quantity": "p_complete", "mean": ds.attrs["p_complete"], **nan})
     rows += [_row(name, np.asarray(ds[name])) for name in SUMMARY_AFTER if name in ds]
     return rows
 
@@ -556,7 +590,9 @@ def read_posterior(path: str | Path) -> tuple[xr.Dataset, bat.BatteryParams]:
         ) from None
     _check_variables(posterior, str(path))
     batched = battery_params_from_posterior(idata)
-    cell = dataclasses.replace(batched, **{k: float(posterior[k].mean()) for k in CALIBRATED})
+    means = {k: posterior[k].mean(("chain", "draw")).values for k in (*CALIBRATED, *CELL_VARS)
+             if k in posterior}  # fmt: skip
+    cell = dataclasses.replace(batched, **{k: v if v.ndim else float(v) for k, v in means.items()})
     return posterior, physical.check(cell, str(path))
 
 
