@@ -39,9 +39,13 @@ MIN_REST_S = 60.0  # a pulse train's rests last at least this long
 OCV_TERMS = (6, 8, 10, 12, 13, 14)
 OCV_WINDOWS = tuple(ocv.Window(0.4, e) for e in (0.85, 0.9, 0.95, 0.99))
 FULL_CHARGE_V = 0.03  # V: first rested voltages of tests of one fully charged cell agree to this
-# Dense mass from a Laplace start (the posterior is far narrower than the prior in R_o and the
-# time constants); one start per chain's worth of prior draws finds the main mode.
-SAMPLER = nuts.Sampler(target_accept=0.8, dense_mass=True, start=nuts.Laplace(starts=4))
+# The Laplace start's dense covariance kept as the mass matrix: posterior sds span 0.002 (log
+# R_o, soc_0) to 1 (OCV directions the tests leave at their prior), and warm-up's early windows
+# (25-50 draws for 24 dimensions, shrunk towards 1e-3 I) mis-scale the narrow ones so far that
+# trees reach their largest depth; only the step size adapts.
+SAMPLER = nuts.Sampler(
+    target_accept=0.8, dense_mass=True, adapt_mass_matrix=False, start=nuts.Laplace(starts=4)
+)
 
 
 def _rests(frame) -> list[tuple[int, int]]:

@@ -78,6 +78,8 @@ class Sampler:
     window's covariance towards ``1e-3 I`` (numpyro's default); off for a posterior far
     narrower than that, where the shrinkage, not the posterior, would set the step size.
     ``start``: where chains begin (:class:`PriorMedian` or :class:`Laplace`).
+    ``adapt_mass_matrix``: re-estimate the mass matrix in warm-up's windows; off, the first
+    one (a :class:`Laplace` start's covariance) is kept and only the step size adapts.
     """
 
     target_accept: float = 0.8
@@ -85,6 +87,7 @@ class Sampler:
     max_tree_depth: int = 10
     forward_mode: bool = False
     regularize_mass_matrix: bool = True
+    adapt_mass_matrix: bool = True
     start: PriorMedian | Laplace = PriorMedian()
 
 
@@ -358,6 +361,7 @@ def sample(
         "max_tree_depth": sampler.max_tree_depth,
         "forward_mode_differentiation": sampler.forward_mode,
         "regularize_mass_matrix": sampler.regularize_mass_matrix,
+        "adapt_mass_matrix": sampler.adapt_mass_matrix,
     }
     mass = None if begin.inverse_mass is None else jnp.asarray(begin.inverse_mass)
 
