@@ -9,6 +9,14 @@ the fit does not), and the same representation fitted to that noise-free-but-for
 curve alone. The last also for a flat-OCV chemistry (LFP, ``Prada2013``), which is not shipped.
 
     PYTHONPATH=src .venv/bin/python benchmarks/bench_new_cell.py
+
+With ``--forecast``: the whole new-cell fit instead, per cell, as the user runs it (``uavuq fit
+battery --data ocv --data cc_1c --data pulses``, 4 chains, its wall time and gate; the
+per-parameter contraction), then ``uavuq forecast eod`` of the cell's survey mission against
+the DFN's end of discharge on that mission (``eod_true_s`` of its flight in the manifest: the
+benchmark reads it, the fit and the forecast do not).
+
+    PYTHONPATH=src .venv/bin/python benchmarks/bench_new_cell.py --forecast [--warmup 500] [--dir D]
 """
 
 from __future__ import annotations
@@ -131,5 +139,78 @@ def main() -> None:
     print(table(["parameter set", "K", "x_empty", "rms (mV)", "held-out (mV)"], truth_rows))
 
 
+def fit_and_forecast(cell: str, out_dir: Path, *, warmup: int, draws: int, samples: int):
+    """One cell: the fit's wall time, gate and contraction; the forecast against the truth."""
+    import jax
+    import yaml
+
+    from uavuq_bayes import parallel
+    from uavuq_bayes.health import prognosis
+    from uavuq_bayes.inference.calibrate import calibrate
+    from uavuq_bayes.load_models import read_mission
+    from uavuq_bayes.report.summary import read_fit
+
+    parallel.use_host_devices(4)
+    paths = [DATA / f"pybamm_{cell}_{k}.csv" for k in ("ocv", "cc_1c", "pulses")]
+    out = out_dir / f"{cell}.nc"
+    start = time.perf_counter()
+    _, gate = calibrate("battery", paths, out, warmup=warmup, draws=draws, force=True)
+    fit_s = time.perf_counter() - start
+    fitted, params = prognosis.read_posterior(out)
+    mission = read_mission(DATA / f"mission_survey_{cell}.csv")
+    k_draws, k_forecast = jax.random.split(jax.random.key(0))
+    draws_ = prognosis.posterior_draws(fitted, samples, k_draws)
+    start = time.perf_counter()
+    eod = prognosis.forecast_eod(params, mission, draws_, k_forecast)["eod_s"].values
+    forecast_s = time.perf_counter() - start
+    manifest = yaml.safe_load((DATA / "MANIFEST.yaml").read_text())["files"]
+    truth = float(manifest[f"pybamm_{cell}_flight.csv"]["eod_true_s"])
+    q05, q50, q95 = np.quantile(eod, [0.05, 0.5, 0.95])
+    row = [cell, f"{fit_s:.0f}", gate.message().removeprefix("diagnostics gate "),
+           f"{truth:.1f}", f"{q50:.1f}", f"{100 * (q50 / truth - 1):+.2f}",
+           f"[{q05:.0f}, {q95:.0f}]", "yes" if q05 <= truth <= q95 else "**no**",
+           f"{forecast_s:.0f}"]  # fmt: skip
+    taught = [[cell, p.name, f"{p.posterior_mean:.5g} +- {p.posterior_sd:.2g}",
+               f"{p.prior_sd:.3g}", f"{p.contraction:.2f}", p.informed.value]
+              for p in read_fit(out, {}).parameters]  # fmt: skip
+    return row, taught
+
+
+def forecast_main(argv) -> None:
+    import argparse
+    import os
+    import tempfile
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--forecast", action="store_true")
+    ap.add_argument("--warmup", type=int, default=1000)
+    ap.add_argument("--draws", type=int, default=1000)
+    ap.add_argument("--samples", type=int, default=2000)
+    ap.add_argument("--cells", nargs="+", default=list(CELLS))
+    ap.add_argument("--dir", type=Path, help="where the fits go; a <cell>.nc there is reused")
+    args = ap.parse_args(argv)
+    rows, taught = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for cell in args.cells:
+            row, t = fit_and_forecast(cell, args.dir or Path(tmp), warmup=args.warmup,
+                                      draws=args.draws, samples=args.samples)  # fmt: skip
+            rows.append(row)
+            taught += t
+            print(row, flush=True)
+    print(
+        f"\n{machine()}; load average {os.getloadavg()[0]:.1f} at the end; 4 chains x "
+        f"({args.warmup} warm-up + {args.draws} draws); {args.samples} forecast samples\n"
+    )
+    print(table(["cell", "fit (s)", "gate", "DFN EOD (s)", "median (s)", "error (%)",
+                 "90 % interval (s)", "holds it", "forecast (s)"], rows))  # fmt: skip
+    print()
+    print(table(["cell", "parameter", "posterior", "prior sd", "contraction", "the data"], taught))
+
+
 if __name__ == "__main__":
-    main()
+    import sys
+
+    if "--forecast" in sys.argv:
+        forecast_main(sys.argv[1:])
+    else:
+        main()
