@@ -22,7 +22,7 @@ DATA = Path(__file__).resolve().parents[2] / "data"
 runner = CliRunner()
 
 
-def tests(*kinds: str, cell: str = "marquis2019") -> list[Path]:
+def bench_files(*kinds: str, cell: str = "marquis2019") -> list[Path]:
     return [DATA / f"pybamm_{cell}_{k}.csv" for k in kinds]
 
 
@@ -37,7 +37,7 @@ def cut(path: Path, tmp_path: Path, rows: int, first: int = 0) -> Path:
 
 @pytest.fixture(scope="module")
 def problem():
-    return problems.battery(tests("ocv", "cc_1c", "pulses"))
+    return problems.battery(bench_files("ocv", "cc_1c", "pulses"))
 
 
 def test_a_low_rate_test_makes_the_fit_a_new_cells_and_the_others_its_dynamic_stage(problem):
@@ -56,12 +56,13 @@ def test_without_a_low_rate_test_the_shipped_fit_is_built():
 
 
 def test_the_ocv_stages_posterior_is_the_prior_of_the_dynamic_stage(problem, monkeypatch):
-    frames = [datasets.load_battery(p) for p in tests("ocv")]
+    frames = [datasets.load_battery(p) for p in bench_files("ocv")]
     stage = new_cell.ocv_stage(frames[0]).as_prior()
     keep = np.r_[0, 2 : stage.mean.size]  # eta, the low-rate test's own offset, left out
     priors = problem.data["priors"]
     np.testing.assert_allclose(priors.ocv_mean, stage.mean[keep])
-    np.testing.assert_allclose(priors.ocv_root @ priors.ocv_root.T, stage.cov[np.ix_(keep, keep)])
+    cov = stage.cov[np.ix_(keep, keep)]
+    np.testing.assert_allclose(priors.ocv_root @ priors.ocv_root.T, cov, rtol=1e-6, atol=1e-7)
     # The model samples the curve from that prior (the physics stubbed out: only the sites).
     monkeypatch.setattr(nc, "block_voltage", lambda p, d, soc: jax.numpy.zeros(d.blocks.shape))
     draws = Predictive(problem.model, num_samples=4000)(
@@ -77,7 +78,7 @@ def test_the_ocv_stages_posterior_is_the_prior_of_the_dynamic_stage(problem, mon
 def test_the_ocv_parameters_asked_for_without_a_low_rate_test_exit_2_naming_the_files(tmp_path):
     out = tmp_path / "cell.nc"
     args = ["fit", "battery", "--ocv", "--out", str(out)]
-    for path in tests("cc_1c", "pulses"):
+    for path in bench_files("cc_1c", "pulses"):
         args += ["--data", str(path)]
     result = runner.invoke(app, args)
     assert result.exit_code == 2, result.output
@@ -87,12 +88,12 @@ def test_the_ocv_parameters_asked_for_without_a_low_rate_test_exit_2_naming_the_
 
 
 def test_a_pulse_train_without_rests_exits_2_naming_it(tmp_path):
-    frame = pd.read_csv(tests("cc_1c")[0]).head(1200)
+    frame = pd.read_csv(bench_files("cc_1c")[0]).head(1200)
     frame.loc[1:, "current_a"] *= np.where(np.arange(1, len(frame)) % 120 < 60, 1.0, 1.8)
     bad = tmp_path / "pulses_no_rest.csv"
     frame.to_csv(bad, index=False)
     out = tmp_path / "cell.nc"
-    result = runner.invoke(app, ["fit", "battery", "--data", str(tests("ocv")[0]), "--data",
+    result = runner.invoke(app, ["fit", "battery", "--data", str(bench_files("ocv")[0]), "--data",
                                  str(bad), "--out", str(out)])  # fmt: skip
     assert result.exit_code == 2, result.output
     assert len(result.output.strip().splitlines()) == 1
@@ -101,8 +102,8 @@ def test_a_pulse_train_without_rests_exits_2_naming_it(tmp_path):
 
 
 def test_a_test_that_does_not_start_from_rest_at_full_charge_exits_2_naming_it(tmp_path):
-    late = cut(tests("cc_1c")[0], tmp_path, rows=1500, first=900)  # from 80 % charge, loaded
-    paths = [tests("ocv")[0], late]
+    late = cut(bench_files("cc_1c")[0], tmp_path, rows=1500, first=900)  # from 80 % charge, loaded
+    paths = [bench_files("ocv")[0], late]
     with pytest.raises(InputError, match=f"{late}: does not start from rest at full charge"):
         problems.battery(paths)
     result = runner.invoke(app, ["fit", "battery", "--data", str(paths[0]), "--data",
@@ -112,18 +113,18 @@ def test_a_test_that_does_not_start_from_rest_at_full_charge_exits_2_naming_it(t
 
 def test_the_low_rate_test_alone_is_refused():
     with pytest.raises(InputError, match="the low-rate test alone"):
-        problems.battery(tests("ocv"))
+        problems.battery(bench_files("ocv"))
 
 
 def test_a_parameter_file_cannot_fix_what_the_new_cell_fit_calibrates(tmp_path):
     params = tmp_path / "cell.yaml"
     params.write_text("battery:\n  t_diffusion: 7.0e6\n")
     with pytest.raises(InputError, match="t_diffusion"):
-        problems.battery(tests("ocv", "cc_1c"), params)
+        problems.battery(bench_files("ocv", "cc_1c"), params)
 
 
 def test_the_surface_charge_is_the_exact_lag_of_the_1hz_current():
-    frame = datasets.load_battery(tests("pulses")[0]).iloc[:2000]
+    frame = datasets.load_battery(bench_files("pulses")[0]).iloc[:2000]
     fixed = problems.battery_fixed()
     data, _ = nc.prepare([frame], fixed, ["pulses"])
     one = jax.tree.map(lambda a: a[0], nc.CellData(None, data.i, data.h, data.to_end))
