@@ -41,6 +41,7 @@ from _common import best_of, machine, table  # noqa: E402
 
 import uavuq_bayes  # noqa: E402, F401  (float64)
 from uavuq_bayes import inputs, solve  # noqa: E402
+from uavuq_bayes.health import posterior_forecast  # noqa: E402
 from uavuq_bayes.health import prognosis as pg  # noqa: E402
 from uavuq_bayes.health.state_estimation import Flight, filter_states  # noqa: E402
 from uavuq_bayes.load_models import read_mission  # noqa: E402
@@ -129,7 +130,7 @@ def main():
     mission = read_mission(MISSION)
     if len(sys.argv) > 1:
         source = sys.argv[1]
-        posterior, cell = pg.read_posterior(source)
+        posterior, cell = posterior_forecast.read_posterior(source)
         draws = pg.posterior_draws(posterior, N, jax.random.key(0), source=source)
     else:
         source, cell = "synthetic posterior", CELL

@@ -66,7 +66,7 @@ def shipped(args):
     import jax
 
     from uavuq_bayes import io
-    from uavuq_bayes.health import forecast_assessment
+    from uavuq_bayes.health import forecast_assessment, posterior_forecast
     from uavuq_bayes.health import prognosis as pg
     from uavuq_bayes.load_models import read_mission
     from uavuq_bayes.report.figures_prognosis import plot_alpha_lambda, plot_forecast_fan
@@ -74,7 +74,7 @@ def shipped(args):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     mission = read_mission("data/mission_survey.csv")
-    posterior, cell = pg.read_posterior(args.posterior)
+    posterior, cell = posterior_forecast.read_posterior(args.posterior)
     key = jax.random.key(args.seed)
     k_draw, k_load, k_fc, k_var = jax.random.split(key, 4)
     draws = pg.posterior_draws(posterior, args.samples, k_draw)

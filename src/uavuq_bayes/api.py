@@ -69,13 +69,13 @@ def forecast(
     also written as NetCDF with its CSV summary beside it."""
     import jax
 
-    from uavuq_bayes.health import prognosis
+    from uavuq_bayes.health import posterior_forecast, prognosis
     from uavuq_bayes.load_models import read_mission
 
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
         raise InputError(f"samples must be a positive integer, got {samples!r}")
     mission = read_mission(profile)
-    ds = prognosis.forecast_from_posterior(
+    ds = posterior_forecast.forecast_from_posterior(
         posterior, mission, samples, jax.random.key(seed), profile=profile
     ).forecast
     ds.attrs["seed"] = seed

@@ -9,7 +9,9 @@ category of Figure 1 (:data:`SOURCES`):
 * the future load — the mission plan times per-phase multipliers (:mod:`uavuq_bayes.load_models`,
   ``input_operational``);
 * the state at the prediction time ``t_pred`` — a fully charged cell at ``t_pred = 0``, or,
-  given the flight so far, a draw from the filtered state (``input_initial_condition``).
+  given the flight so far, a draw from the filtered state (``input_initial_condition``);
+* for a new cell's fit (:mod:`uavuq_bayes.probabilistic.new_cell`): its OCV and time constants
+  per draw, and its OU model discrepancy in the voltage, a path per sample (``model_abstraction``).
 
 Process noise, integrated exactly in its slow mode. Eq. (2)'s independent shocks on the surface
 and bulk charges split into two modes of the linear surface-bulk exchange (A.2, A.3): the total
@@ -43,7 +45,6 @@ import math
 import os
 from collections.abc import Collection, Mapping
 from pathlib import Path
-from typing import NamedTuple
 
 import equinox as eqx
 import jax
@@ -54,7 +55,7 @@ import numpyro.distributions as dist
 import xarray as xr
 from numpyro import handlers
 
-from uavuq_bayes import io, parallel, physical, solve
+from uavuq_bayes import io, parallel, solve
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.health.state_estimation import Flight, StateBelief, filter_states
 from uavuq_bayes.inputs import Piecewise
@@ -64,8 +65,8 @@ from uavuq_bayes.probabilistic import sites
 from uavuq_bayes.probabilistic.battery import (
     CALIBRATED,
     PARAMETER_NAMES,
-    battery_params_from_posterior,
 )
+from uavuq_bayes.probabilistic.new_cell import ou_from_scores
 from uavuq_bayes.uncertainty import taxonomy
 
 # The battery fit's variables (uavuq_bayes.probabilistic.battery): calibrated and noise.
@@ -73,14 +74,22 @@ POSTERIOR_VARS = PARAMETER_NAMES
 PARAMETER_VARS = CALIBRATED
 NOISE_VARS = ("sigma_q_sp", "sigma_q_bp")
 STATE_SITE = "soc_0"  # the registry's initial-condition entry (initial state of charge/charges)
+# A new cell's fit (uavuq_bayes.probabilistic.new_cell) calibrates more of the cell, has an OU
+# model discrepancy (sigma_d, ell_d) in place of Eq. (2) noise: drawn where the file has them.
+CELL_VARS = ("t_diffusion", "t_sp", "t_sn", "U_0p", "A_p")
+DISCREPANCY_VARS = ("sigma_d", "ell_d")
+REQUIRED_VARS = ("q_mobile", "R_o")
+NEW_CELL_UNITS = {"t_diffusion": "s", "t_sp": "s", "t_sn": "s", "U_0p": "V", "A_p": "J/mol",
+                  "sigma_d": "V", "ell_d": "s"}  # fmt: skip
 
 Category = taxonomy.Category
 
 # Category of every random quantity a forecast draws, read from the registry.
 SOURCES: Mapping[str, Category] = {
     name: taxonomy.get(name).category
-    for name in (*PARAMETER_VARS, *NOISE_VARS, LOAD_SITE, STATE_SITE)
-}
+    for name in (*PARAMETER_VARS, *NOISE_VARS, LOAD_SITE, STATE_SITE, *CELL_VARS[:3],
+                 *DISCREPANCY_VARS)
+} | {"U_0p": Category.MODEL_PARAMETER, "A_p": Category.MODEL_PARAMETER}  # fmt: skip
 CATEGORIES: tuple[Category, ...] = tuple(dict.fromkeys(SOURCES.values()))
 
 NOISE_DT = 60.0  # s, grid of the Brownian path of the slow process-noise mode
@@ -92,36 +101,47 @@ CHUNK = 4096  # samples integrated at once: bounds the solver's working memory
 MEMORY_FRACTION = 0.25  # of the machine's memory, the most a forecast's samples may hold
 
 
-def _check_variables(posterior: xr.Dataset, source: str) -> None:
-    missing = [name for name in POSTERIOR_VARS if name not in posterior.data_vars]
+def _drawn(posterior: xr.Dataset) -> tuple[str, ...]:
+    """The variables a forecast draws from ``posterior``: those of a shipped-cell fit, or of a
+    new cell's (no Eq. (2) noise; its cell variables and discrepancy)."""
+    if "sigma_d" in posterior.data_vars:
+        return (*REQUIRED_VARS, *(n for n in CELL_VARS + DISCREPANCY_VARS if n in posterior))
+    return POSTERIOR_VARS
+
+
+def check_variables(posterior: xr.Dataset, source: str) -> None:
+    missing = [name for name in _drawn(posterior) if name not in posterior.data_vars]
     if missing:
         raise InputError(f"{source}: missing posterior variable(s) {', '.join(missing)}")
 
 
 def posterior_draws(posterior: xr.Dataset, n: int, key: jax.Array, source: str = "posterior"):
-    """``n`` joint draws of :data:`POSTERIOR_VARS` from a ``(chain, draw)`` posterior.
+    """``n`` joint draws of :data:`POSTERIOR_VARS` (or a new cell's variables) from a
+    ``(chain, draw)`` posterior; a new cell's Eq. (2) noise scales are zero.
 
     Draws are picked at random, without replacement when ``n`` does not exceed the posterior's
     size, so the joint dependence between parameters is kept.
     """
-    _check_variables(posterior, source)
+    check_variables(posterior, source)
     flat = {}
-    for name in POSTERIOR_VARS:
+    for name in _drawn(posterior):
         da = posterior[name]
         extra = [d for d in da.dims if d not in ("chain", "draw")]
-        if extra:
+        if extra and name != "A_p":
             raise InputError(f"{source}: {name} must be a scalar per draw, has dims {extra}")
         values = np.asarray(da.stack(s=[d for d in ("chain", "draw") if d in da.dims]), float)
         if not np.all(np.isfinite(values)):
             raise InputError(f"{source}: {name} has non-finite draws")
-        if np.any(values < 0) or (name in PARAMETER_VARS and np.any(values <= 0)):
+        positive = name in (*PARAMETER_VARS, *CELL_VARS[:3], "ell_d")
+        if name not in ("U_0p", "A_p") and np.any(values <= 0 if positive else values < 0):
             raise InputError(f"{source}: {name} has draws that are not positive")
-        flat[name] = values.reshape(-1)
-    total = flat[POSTERIOR_VARS[0]].size
+        flat[name] = values.T if extra else values.reshape(-1)
+    total = flat["q_mobile"].size
     if n < 1:
         raise InputError(f"number of samples must be positive, got {n}")
     index = np.asarray(jax.random.choice(key, total, (n,), replace=n > total))
-    return {name: jnp.asarray(values[index]) for name, values in flat.items()}
+    out = {name: jnp.asarray(values[index]) for name, values in flat.items()}
+    return {**{name: jnp.zeros(n) for name in NOISE_VARS if name not in out}, **out}
 
 
 def _hermite(w: jax.Array, dt: float, s: jax.Array) -> jax.Array:
@@ -156,26 +176,34 @@ def _simulate(
     ``save_ts[k_end]`` (the mission's end; NaN once EOD has come) of each sample."""
 
     def one(x0_i, draw, w, m):
-        cell = dataclasses.replace(params, q_mobile=draw["q_mobile"], R_o=draw["R_o"])
+        fields = {k: draw[k] for k in (*PARAMETER_VARS, *CELL_VARS) if k in draw}
+        cell = dataclasses.replace(params, **fields)
         load = Piecewise(plan.times, plan.values * m, plan.kind)
         beta_scale = jnp.sqrt(draw["sigma_q_sp"] ** 2 + draw["sigma_q_bp"] ** 2)
         e = slow_mode(cell)
+        w, delta = w[0], w[1]  # the slow mode's unit Brownian path, the discrepancy's path (V)
 
         def state(t, y):
             return y + beta_scale * _hermite(w, noise_dt, jnp.maximum(t - t0, 0.0)) * e
+
+        def volts(t, y):
+            # The model discrepancy is in the measured voltage, not in the cell's state: the
+            # load's current (power / voltage) sees the model's voltage.
+            s = jnp.maximum(t - t0, 0.0)
+            return bat.voltage(cell, state(t, y)) + _hermite(delta, noise_dt, s)
 
         def vector_field(t, y, args):
             x = state(t, y)
             return bat.derivatives(cell, x, load.current(t, bat.voltage(cell, x)))
 
         def eod(t, y, args):
-            return bat.voltage(cell, state(t, y)) - cell.V_EOD
+            return volts(t, y) - cell.V_EOD
 
         sol = solve.solve(
             vector_field, x0_i, t_max, saveat=save_ts, event=eod, rtol=rtol, atol=rtol,
             jump_ts=plan.jump_times, max_steps=MAX_STEPS, t0=t0,
         )  # fmt: skip
-        v = jax.vmap(lambda t, y: bat.voltage(cell, state(t, y)))(save_ts, sol.ys[:-1])
+        v = jax.vmap(volts)(save_ts, sol.ys[:-1])
         # After an event diffrax stores the event time in the first unreached slot: mask it too.
         reached = sol.ts[:-1] == save_ts
         soc_end = bat.state_of_charge(cell, state(save_ts[k_end], sol.ys[k_end]))
@@ -193,9 +221,9 @@ def _grid_points(t_max: float, noise_dt: float) -> int:
 
 
 def sample_bytes(mission: MissionLoad, *, n_save: int = N_SAVE, noise_dt: float = NOISE_DT) -> int:
-    """Bytes a forecast holds per sample at most: the voltage fan, the Brownian path to
-    :data:`T_LIMIT`, multipliers, states and draws, twice (the Dataset and its file)."""
-    floats = n_save + _grid_points(T_LIMIT, noise_dt) + mission.n_phases + 2 * 8 + 16
+    """Bytes a forecast holds per sample at most: the voltage fan, the Brownian and discrepancy
+    paths to :data:`T_LIMIT`, multipliers, states and draws, twice (the Dataset and its file)."""
+    floats = n_save + 2 * _grid_points(T_LIMIT, noise_dt) + mission.n_phases + 2 * 8 + 32
     return 2 * 8 * floats
 
 
@@ -297,6 +325,7 @@ def observe(
 
 
 PATH_SITE = "process_noise_increments"  # the Brownian path's increments, tagged like sigma_q_sp
+DISCREPANCY_SITE = "discrepancy_scores"  # the OU discrepancy path's scores, tagged like sigma_d
 
 
 def _story(draws: Mapping[str, jax.Array], n: int, n_grid: int, n_phases: int, noise_dt, keys):
@@ -305,8 +334,9 @@ def _story(draws: Mapping[str, jax.Array], n: int, n_grid: int, n_phases: int, n
     standard-normal scores of the phase multipliers and of the state at ``t_pred``. Every site
     draws from its own key, so holding some of them leaves the others' numbers unchanged."""
     k_noise, k_load, k_state = keys
-    for name in (*PARAMETER_VARS, *NOISE_VARS):
-        sites.sample(name, dist.Delta(draws[name]))
+    for name, value in draws.items():
+        tag = {"uncertainty": SOURCES[name].value}
+        numpyro.sample(name, dist.Delta(value, event_dim=value.ndim - 1), infer=tag)
     numpyro.sample(
         PATH_SITE,
         dist.Normal(0.0, math.sqrt(noise_dt)),
@@ -314,6 +344,14 @@ def _story(draws: Mapping[str, jax.Array], n: int, n_grid: int, n_phases: int, n
         sample_shape=(n, n_grid - 1),
         infer={"uncertainty": SOURCES["sigma_q_sp"].value},
     )
+    if "sigma_d" in draws:  # a new cell's OU discrepancy: its standard-normal scores
+        numpyro.sample(
+            DISCREPANCY_SITE,
+            dist.Normal(),
+            rng_key=jax.random.fold_in(k_noise, 1),
+            sample_shape=(n, n_grid),
+            infer={"uncertainty": SOURCES["sigma_d"].value},
+        )
     sites.sample(LOAD_SITE, dist.Normal(), rng_key=k_load, sample_shape=(n, n_phases))
     sites.sample(STATE_SITE, dist.Normal(), rng_key=k_state, sample_shape=(n, len(bat.STATE_NAMES)))
 
@@ -343,8 +381,13 @@ def draw_sources(
     # The grid spans [0, t_max] whatever t0 (one shape, one compilation for every t_pred);
     # Catmull-Rom reads one point beyond the last interval used.
     n_grid = int(math.ceil(t_max / noise_dt)) + 3
-    draws = {name: jnp.asarray(draws[name]) for name in (*PARAMETER_VARS, *NOISE_VARS)}
-    means = {name: jnp.full(n, jnp.mean(draws[name])) for name in PARAMETER_VARS}
+    names = (*PARAMETER_VARS, *NOISE_VARS, *CELL_VARS, *DISCREPANCY_VARS)
+    draws = {name: jnp.asarray(draws[name]) for name in names if name in draws}
+    means = {
+        name: jnp.broadcast_to(jnp.mean(draws[name], axis=0), draws[name].shape)
+        for name in (*PARAMETER_VARS, *CELL_VARS)
+        if name in draws
+    }
     story = sites.hold(_story, frozen, values=means)
     trace = handlers.trace(story).get_trace(
         draws, n, n_grid, mission.n_phases, noise_dt, jax.random.split(key, 3)
@@ -352,6 +395,13 @@ def draw_sources(
     drawn = {name: trace[name]["value"] for name in draws}
     increments = trace[PATH_SITE]["value"]
     brownian = jnp.concatenate([jnp.zeros((n, 1)), jnp.cumsum(increments, axis=1)], axis=1)
+    delta = jnp.zeros_like(brownian)
+    if DISCREPANCY_SITE in trace:
+        steps = jnp.full(brownian.shape, noise_dt)
+        delta = jax.vmap(ou_from_scores)(
+            trace[DISCREPANCY_SITE]["value"], steps, drawn["sigma_d"], drawn["ell_d"]
+        )
+    brownian = jnp.stack([brownian, delta], axis=1)
     known = None if observation is None else observation.known
     multipliers = mission.multipliers(trace[LOAD_SITE]["value"], known)
     if observation is None:
@@ -463,6 +513,8 @@ def _dataset(mission, src, eod, voltage, soc_end, save_ts, t_pred, t_max, frozen
             "R_o": tagged(draws["R_o"], "sample", "ohm", "R_o", "posterior draw"),
             "sigma_q_sp": tagged(draws["sigma_q_sp"], "sample", "C/s^0.5", "sigma_q_sp", "posterior draw, Eq. (2)"),
             "sigma_q_bp": tagged(draws["sigma_q_bp"], "sample", "C/s^0.5", "sigma_q_bp", "posterior draw, Eq. (2)"),
+            **{k: tagged(draws[k], ("sample", "rk_term")[: np.ndim(draws[k])], NEW_CELL_UNITS[k], k,
+                         "posterior draw, new cell") for k in NEW_CELL_UNITS if k in draws},
             "load_multiplier": tagged(src["multipliers"], ("sample", "phase"), "-", LOAD_SITE, "future load / plan, per phase"),
             "x_pred": tagged(src["x0"], ("sample", "state"), "", STATE_SITE, "cell state at t_pred"),
         },
@@ -505,15 +557,8 @@ def summary(ds: xr.Dataset) -> list[dict]:
     that complete the mission; NaN when none does)."""
     names = ["eod_s"] + (["remaining_s"] if ds.attrs["t_pred_s"] > 0 else [])
     rows = [_row(name, np.asarray(ds[name])) for name in names]
-    rows.append(
-        {
-            "quantity": "p_complete",
-            "mean": ds.attrs["p_complete"],
-            "median": np.nan,
-            "q05": np.nan,
-            "q95": np.nan,
-        }
-    )
+    nan = {"median": np.nan, "q05": np.nan, "q95": np.nan}
+    rows.append({"quantity": "p_complete", "mean": ds.attrs["p_complete"], **nan})
     rows += [_row(name, np.asarray(ds[name])) for name in SUMMARY_AFTER if name in ds]
     return rows
 
@@ -559,80 +604,6 @@ def variance_by_category(
         attrs={"quantity": quantity, "variance_total": total, "units": "s^2"},
     )
     return ds
-
-
-def read_posterior(path: str | Path) -> tuple[xr.Dataset, bat.BatteryParams]:
-    """The posterior of a battery fit (``uavuq fit battery``) and the cell it was fitted with.
-
-    Returns the ``posterior`` group and the cell's parameters: the fit's fixed ones (recorded in
-    the file) with the calibrated ones at their posterior means.
-    """
-    import arviz as az
-
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: posterior file not found")
-    try:
-        idata = az.from_netcdf(path)
-        posterior = idata.posterior.load()
-    except (OSError, ValueError, KeyError, AttributeError) as err:
-        raise InputError(
-            f"{path}: not an InferenceData NetCDF with a posterior group ({err})"
-        ) from None
-    _check_variables(posterior, str(path))
-    batched = battery_params_from_posterior(idata)
-    cell = dataclasses.replace(batched, **{k: float(posterior[k].mean()) for k in CALIBRATED})
-    return posterior, physical.check(cell, str(path))
-
-
-class PosteriorForecast(NamedTuple):
-    """A forecast from a posterior file: the samples, the fitted cell, the posterior draws that
-    made them and the seed's three keys (draws, forecast, and one left for what follows from the
-    same seed, such as :func:`variance_by_category`)."""
-
-    forecast: xr.Dataset
-    cell: bat.BatteryParams
-    draws: dict
-    keys: tuple[jax.Array, jax.Array, jax.Array]
-
-
-def forecast_from_posterior(
-    posterior: str | Path,
-    mission: MissionLoad,
-    samples: int,
-    key: jax.Array,
-    *,
-    profile: str | Path = "profile",
-    flight: Flight | None = None,
-    flight_source: str | Path = "flight data",
-    t_pred: float | None = None,
-    progress=None,
-) -> PosteriorForecast:
-    """The EOD forecast of ``mission`` from the battery posterior file ``posterior``: ``samples``
-    posterior draws, conditioned on ``flight`` up to ``t_pred`` (default: its end) when given.
-
-    One path for the command line, the workflow's forecast step and the Python API, so the same
-    seed gives the same numbers in all three.
-    """
-    report = progress or (lambda *_: None)
-    report("reading the posterior", 0, 0)
-    fitted, cell = read_posterior(posterior)
-    solve.check_load(cell, mission.plan, str(profile))
-    keys = k_draws, k_forecast, _ = tuple(jax.random.split(key, 3))
-    draws = posterior_draws(fitted, samples, k_draws, source=str(posterior))
-    observation = None
-    if flight is not None:
-        t = float(flight.time_s[-1]) if t_pred is None else t_pred
-        report("filtering the flight", 0, 0)
-        observation = observe(cell, mission, flight, t, draws, source=str(flight_source))
-    report("sampling", 0, samples)
-    ds = forecast_eod(cell, mission, draws, k_forecast, observation=observation, progress=progress)
-    ds.attrs.update(
-        posterior=str(posterior),
-        profile=str(profile),
-        observed=str(flight_source) if flight is not None else "",
-    )
-    return PosteriorForecast(ds, cell, draws, keys)
 
 
 def summary_path(path: str | Path) -> Path:

@@ -82,7 +82,7 @@ def run(ctx: StepContext, settings: ForecastSettings) -> dict:
     import jax
     import pandas as pd
 
-    from uavuq_bayes.health import prognosis
+    from uavuq_bayes.health import posterior_forecast, prognosis
     from uavuq_bayes.load_models import read_mission
     from uavuq_bayes.report.figures_prognosis import plot_forecast_fan
 
@@ -91,7 +91,7 @@ def run(ctx: StepContext, settings: ForecastSettings) -> dict:
     )
     mission = read_mission(settings.profile)
     ctx.log(f"forecasting {settings.samples} samples on {Path(settings.profile).name}")
-    ds, cell, draws, (_, k_forecast, k_variance) = prognosis.forecast_from_posterior(
+    ds, cell, draws, (_, k_forecast, k_variance) = posterior_forecast.forecast_from_posterior(
         posterior, mission, settings.samples, jax.random.key(ctx.seed % 2**31),
         profile=settings.profile, progress=ctx.progress,
     )  # fmt: skip
