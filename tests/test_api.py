@@ -34,17 +34,20 @@ def test_importing_the_package_stays_light_and_enables_float64():
 
 @pytest.fixture(scope="module")
 def posterior(tmp_path_factory):
-    path = tmp_path_factory.mktemp("api") / "battery_posterior.nc"
-    idata, gate = uq.fit("battery", [DATA / "battery_cc_4a.csv"], path, chains=1, warmup=20,
-                         draws=20, seed=3, progress=None)  # fmt: skip
+    from tests.posteriors import TINY_BATTERY_FIT, tiny_battery_file
+
+    folder = tmp_path_factory.mktemp("api")
+    path = folder / "battery_posterior.nc"
+    data = tiny_battery_file(folder)
+    idata, gate = uq.fit("battery", [data], path, seed=3, progress=None, **TINY_BATTERY_FIT)
     return path, idata, gate
 
 
 def test_fit_writes_a_gated_posterior_that_load_posterior_reads_back(posterior):
     path, idata, gate = posterior
-    assert not gate.passed  # 20 draws of one chain cannot reach an ESS of 400
+    assert not gate.passed  # 60 draws of two chains cannot reach an ESS of 400
     loaded = uq.load_posterior(path)
-    assert loaded.posterior.sizes["chain"] == 1 and loaded.posterior.sizes["draw"] == 20
+    assert loaded.posterior.sizes["chain"] == 2 and loaded.posterior.sizes["draw"] == 60
     np.testing.assert_array_equal(loaded.posterior["R_o"], idata.posterior["R_o"])
     assert loaded.attrs["component"] == "battery"
     with pytest.raises(InputError, match="already exists"):

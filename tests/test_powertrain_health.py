@@ -1,5 +1,5 @@
-"""The main job, reduced: workflows/powertrain_health.yaml's steps on the shipped data with short
-chains, a short forecast and a tiny fault campaign, so that every report notebook is executed
+"""The main job, reduced: workflows/powertrain_health.yaml's steps on slices of the shipped data
+with short chains, a short forecast and a tiny fault campaign, so that every report notebook is executed
 on every change (issue [G]). ``make demo`` runs the full-size workflow."""
 
 import json
@@ -13,6 +13,7 @@ import pytest
 import yaml
 
 from tests.health.test_diagnosis import TINY as TINY_CAMPAIGN  # 1 s warm-up, 5 s monitored
+from tests.posteriors import TINY_BATTERY_FIT, TINY_MOTOR_FIT, tiny_battery_file, tiny_motor_files
 from uavuq_bayes.workflow import run_workflow
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -21,7 +22,9 @@ WORKFLOW = ROOT / "workflows" / "powertrain_health.yaml"
 
 
 def reduced_workflow(folder: Path) -> Path:
-    """The shipped workflow with absolute data paths, short chains and the tiny campaign."""
+    """The shipped workflow with absolute data paths, the suite's small fits in place of the
+    full ones (the first 400 s of one discharge, 150 ms of two spin-ups; short chains) and the
+    tiny campaign."""
     spec = yaml.safe_load(WORKFLOW.read_text())
     campaign = folder / "tiny_campaign.yaml"
     campaign.write_text(yaml.safe_dump(TINY_CAMPAIGN))
@@ -34,8 +37,13 @@ def reduced_workflow(folder: Path) -> Path:
                     if isinstance(value, list)
                     else str((WORKFLOW.parent / value).resolve())
                 )
-        if step["step"] == "fit":
-            step.update(chains=2, warmup=40, draws=40)
+        if step["step"] == "fit":  # the suite's small fits (tests/posteriors.py)
+            step.pop("params", None)
+            if step["component"] == "battery":
+                step.update(data=[str(tiny_battery_file(folder / "data"))], **TINY_BATTERY_FIT)
+            else:
+                step.update(data=[str(p) for p in tiny_motor_files(folder / "data")],
+                            **TINY_MOTOR_FIT)  # fmt: skip
         if step["step"] == "forecast":
             step["samples"] = 200
         if step["step"] == "assess":
@@ -74,7 +82,7 @@ def test_reduced_run_writes_every_artefact_and_reports_progress(run):
     # Progress: every step announced with its position, NUTS settings logged.
     assert any(line.startswith("[1/5] battery") for line in lines)
     assert any("[5/5] report" in line for line in lines)
-    assert any("NUTS: 2 chains x (40 + 40)" in line for line in lines)
+    assert any("NUTS: 2 chains x (30 + 60)" in line for line in lines)
     ran_anyway = {s["id"]: s.get("ran_on_failed_gate") for s in manifest["steps"]}
     assert ran_anyway["forecast"] == ran_anyway["assess"] == "battery"
 
@@ -113,7 +121,7 @@ def test_report_is_self_contained_and_its_first_screen_gives_the_gate_verdict(ru
     html = (out / "report.html").read_text()
     gates = json.loads((out / "gate.json").read_text())
     assert set(gates) == {"battery", "motor"}
-    # 40 draws per chain cannot pass an ESS >= 400 gate: the report must say so, first.
+    # Short chains (60 and 100 draws per chain) cannot pass an ESS >= 400 gate: the report must say so, first.
     assert not any(g["passed"] for g in gates.values())
     first = html.find("Diagnostics gate FAILED")
     assert 0 <= first < html.find('id="Calibration"')  # the calibration notebook's heading

@@ -11,26 +11,18 @@ import shlex
 from pathlib import Path
 
 import pytest
+import yaml
 from typer.testing import CliRunner
 
+from tests.health.test_diagnosis import TINY
 from uavuq_bayes.cli import app
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# Small campaigns of the same kind: a threshold at 10 % false alarms with 90 % confidence
-# needs some 22 healthy calibration runs.
-SMALL_CAMPAIGN = """\
-warmup_s: 20.0
-horizon_s: 20.0
-onsets_s: [8.0]
-detector: {false_alarm_rate: 0.1, confidence: 0.9}
-healthy: {calibration: 30, test: 30}
-replications: 2
-budget_replications: 4
-faults:
-  - type: battery_resistance
-    magnitudes: [0.2]
-"""
+# The suite's tiny campaign (1 s warm-up, 5 s monitored; 22 healthy calibration runs, what a
+# threshold at 10 % false alarms with 90 % confidence needs), whose programs the other
+# campaigns of the suite compile too.
+SMALL_CAMPAIGN = yaml.safe_dump(TINY)
 SHORT_FIT = ["--chains", "2", "--warmup", "50", "--draws", "50"]
 OVERRIDES = {
     ("fit", "battery"): SHORT_FIT,

@@ -11,6 +11,8 @@ import sysconfig
 import textwrap
 from pathlib import Path
 
+from tests.posteriors import TINY_BATTERY_FIT, tiny_battery_file
+
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data"
 
@@ -50,11 +52,13 @@ def test_the_wheel_in_a_fresh_venv_runs_a_fit_and_report_workflow_outside_the_ch
 
     work = tmp_path / "elsewhere"
     work.mkdir()
+    data = tiny_battery_file(work / "data")  # the suite's small fit: its programs are cached
     (work / "wf.yaml").write_text(textwrap.dedent(f"""\
         name: wheel_check
         steps:
-          - {{step: fit, id: battery, component: battery, data: [{DATA / "battery_cc_4a.csv"}],
-              chains: 1, warmup: 20, draws: 20}}
+          - {{step: fit, id: battery, component: battery, data: [{data}],
+              chains: {TINY_BATTERY_FIT["chains"]}, warmup: {TINY_BATTERY_FIT["warmup"]},
+              draws: {TINY_BATTERY_FIT["draws"]}}}
           - {{step: report}}
         """))  # fmt: skip
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
@@ -63,7 +67,7 @@ def test_the_wheel_in_a_fresh_venv_runs_a_fit_and_report_workflow_outside_the_ch
     env["JUPYTER_PATH"] = str(Path(sys.prefix) / "share" / "jupyter")
     ran = _run([venv / "bin" / "uavuq", "run", "wf.yaml", "--out", "run"], cwd=work, env=env,
                timeout=1800)  # fmt: skip
-    # 20 draws of one chain cannot pass the gate: exit 3, results written.
+    # 60 draws of two chains cannot pass the gate: exit 3, results written.
     assert ran.returncode == 3, ran.stderr[-3000:]
     assert (work / "run" / "battery_posterior.nc").is_file()
     assert (work / "run" / "report.html").stat().st_size > 10_000

@@ -342,12 +342,17 @@ def test_a_failed_gate_blocks_the_steps_reading_its_posterior_unless_allowed(tmp
 
 
 def test_a_workflow_whose_fit_fails_the_gate_exits_3_with_its_forecast_blocked(tmp_path):
-    """A real fit too short to pass (1 chain of 20 draws cannot reach ESS 400)."""
+    """A real fit too short to pass (the suite's small fit: 2 chains of 60 draws cannot reach
+    ESS 400)."""
+    from tests.posteriors import TINY_BATTERY_FIT, tiny_battery_file
+
+    data = tiny_battery_file(tmp_path / "data")
     wf = _write(tmp_path, f"""\
         name: tiny
         steps:
-          - {{step: fit, id: battery, component: battery, data: [{DATA / "battery_cc_2a.csv"}],
-              chains: 1, warmup: 20, draws: 20}}
+          - {{step: fit, id: battery, component: battery, data: [{data}],
+              chains: {TINY_BATTERY_FIT["chains"]}, warmup: {TINY_BATTERY_FIT["warmup"]},
+              draws: {TINY_BATTERY_FIT["draws"]}}}
           - {{step: forecast, from_step: battery, profile: {DATA / "mission_survey.csv"},
               samples: 10}}
         """)  # fmt: skip

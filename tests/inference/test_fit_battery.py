@@ -63,21 +63,28 @@ def test_a_fit_never_reads_the_manifest_beside_its_data(tmp_path):
     assert json.loads(beside.attrs["fixed_parameters"])["t_diffusion"] == 7e6
 
 
-def test_the_same_data_beside_its_manifest_or_alone_give_the_same_posterior(tmp_path):
-    # A small fit of the first 400 s of the 2 A discharge, beside a manifest naming its truth
-    # and as a lone copy.
-    beside = tmp_path / "beside"
-    beside.mkdir()
-    path = cut(beside, "battery_cc_2a.csv")
+@pytest.fixture(scope="module")
+def beside_and_alone(tmp_path_factory):
+    """The suite's small battery fit (the first 400 s of the 2 A discharge) beside a manifest
+    naming its truth, and as a lone copy: the two posterior files."""
+    from tests.posteriors import TINY_BATTERY_FIT, tiny_battery_file
+
+    folder = tmp_path_factory.mktemp("beside_and_alone")
+    path = tiny_battery_file(folder / "beside")
     entry = yaml.safe_load((DATA / "MANIFEST.yaml").read_text())["files"]["battery_cc_2a.csv"]
-    (beside / "MANIFEST.yaml").write_text(yaml.safe_dump({"files": {path.name: entry}}))
+    (path.parent / "MANIFEST.yaml").write_text(yaml.safe_dump({"files": {path.name: entry}}))
     assert datasets.manifest_entry(path)["true_parameters"]["t_diffusion"] == 7.42e6
-    lone = tmp_path / "lone"
-    lone.mkdir()
-    shutil.copy(path, lone)
-    kwargs = {"chains": 1, "warmup": 30, "draws": 30, "seed": 2}
-    a, _ = calibrate("battery", [path], tmp_path / "a.nc", **kwargs)
-    b, _ = calibrate("battery", [lone / path.name], tmp_path / "b.nc", **kwargs)
+    lone = tiny_battery_file(folder / "lone")
+    outs = folder / "beside.nc", folder / "alone.nc"
+    for data, out in zip((path, lone), outs, strict=True):
+        calibrate("battery", [data], out, seed=2, **TINY_BATTERY_FIT)
+    return outs
+
+
+def test_the_same_data_beside_its_manifest_or_alone_give_the_same_posterior(beside_and_alone):
+    import arviz as az
+
+    a, b = (az.from_netcdf(path) for path in beside_and_alone)
     for name in ("q_mobile", "R_o", "sigma_v"):
         np.testing.assert_array_equal(a.posterior[name].values, b.posterior[name].values)
 
@@ -111,16 +118,14 @@ def test_a_bad_params_file_is_one_line_naming_file_and_key_and_nothing_is_writte
     assert "\n" not in str(err.value) and not out.exists()
 
 
-def test_arviz_pointwise_tools_run_on_a_saved_battery_posterior(tmp_path):
+def test_arviz_pointwise_tools_run_on_a_saved_battery_posterior(beside_and_alone):
     """Needs one log-likelihood term per filter block (BlockKalman.log_prob with the blocks as
     its batch shape); with one joint term per draw az.loo sees a single observation."""
     import arviz as az
     import matplotlib
 
     matplotlib.use("Agg")
-    paths = [cut(tmp_path, "battery_cc_2a.csv", 600), cut(tmp_path, "battery_step.csv", 600)]
-    out = tmp_path / "post.nc"
-    calibrate("battery", paths, out, chains=2, warmup=60, draws=60, seed=1)
+    out = beside_and_alone[1]
     idata = az.from_netcdf(out)
     assert idata.posterior["q_mobile"].attrs["uncertainty"] == "model_parameter"
     assert set(idata.constant_data["current_a"].dims) == {"experiment", "sample"}

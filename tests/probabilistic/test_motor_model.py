@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pandas as pd
 import pytest
-from numpyro.infer import MCMC, NUTS, Predictive, init_to_median
+from numpyro.infer import Predictive
 
 from uavuq_bayes import datagen, datasets
 from uavuq_bayes.datagen import motor as datagen_motor
@@ -145,21 +145,14 @@ def test_prior_predictive_1000_draws_are_finite_and_the_speeds_plausible(short_t
     assert (np.abs(current[:, :, -20:].mean(axis=-1)) < 1.0).all()
 
 
-def test_short_fit_on_reduced_shipped_data_covers_the_true_parameters(short_tests):
-    tests, observed = short_tests
-    mcmc = MCMC(
-        NUTS(pm.motor_model, dense_mass=True, regularize_mass_matrix=False,
-             init_strategy=init_to_median(num_samples=15)),  # as problems.MOTOR_SAMPLER
-        num_warmup=300, num_samples=300, progress_bar=False,
-    )  # fmt: skip
-    mcmc.run(jax.random.key(1), tests, **observed)
-    samples = mcmc.get_samples()
+def test_short_fit_on_reduced_shipped_data_covers_the_true_parameters(saved_posterior):
+    posterior = saved_posterior.posterior
     for name in pm.PARAMETER_NAMES:
-        low, high = np.quantile(np.asarray(samples[name]), [0.05, 0.95])
+        low, high = np.quantile(np.asarray(posterior[name]), [0.05, 0.95])
         assert low <= getattr(SET_A.motor, name) <= high, (name, low, high)
     # The data, not the prior, set k_e and B: intervals far narrower than the prior's.
     for name, prior_sd in (("k_e", 0.02), ("B", 0.3)):
-        assert np.std(np.log(np.asarray(samples[name]))) < prior_sd / 5
+        assert np.std(np.log(np.asarray(posterior[name]))) < prior_sd / 5
 
 
 def test_posterior_as_batched_motor_params_runs_the_physics_per_draw():
@@ -200,19 +193,15 @@ def test_motor_problem_holds_no_truth_and_stores_the_fitted_points_flat():
 
 @pytest.fixture(scope="module")
 def saved_posterior(tmp_path_factory):
-    """A small fit of motor "a" cut to 150 ms (two tests), written and read back."""
+    """The suite's small motor fit (motor "a" cut to 150 ms, two tests), written and read back."""
     import arviz as az
 
+    from tests.posteriors import TINY_MOTOR_FIT, tiny_motor_files
     from uavuq_bayes.inference.calibrate import calibrate
 
     folder = tmp_path_factory.mktemp("motor")
-    paths = []
-    for d in (0.5, 0.9):
-        path = folder / SET_A.file_name(d)
-        pd.read_csv(DATA / SET_A.file_name(d)).iloc[:151].to_csv(path, index=False)
-        paths.append(path)
     out = folder / "motor.nc"
-    calibrate("motor", paths, out, chains=2, warmup=100, draws=100, seed=1)
+    calibrate("motor", tiny_motor_files(folder), out, seed=1, **TINY_MOTOR_FIT)
     return az.from_netcdf(out)
 
 
