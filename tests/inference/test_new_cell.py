@@ -127,7 +127,7 @@ def test_the_surface_charge_is_the_exact_lag_of_the_1hz_current():
     frame = datasets.load_battery(bench_files("pulses")[0]).iloc[:2000]
     fixed = problems.battery_fixed()
     data, _ = nc.prepare([frame], fixed, ["pulses"])
-    one = jax.tree.map(lambda a: a[0], nc.CellData(None, data.i, data.h, data.to_end))
+    one = jax.tree.map(lambda a: a[0], nc.CellData(None, data.i, data.h))
     fast = nc._surface_change(fixed, one, data.blocks.moved[0], data.blocks.count[0])
     # pb.prepare's 1 Hz numpy recursion, at the same (fixed) t_diffusion, block-averaged
     reference, _ = pb.prepare([frame], fixed, ["pulses"], block=nc.BLOCK, charge_fraction=np.inf,

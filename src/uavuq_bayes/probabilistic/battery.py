@@ -66,6 +66,7 @@ from numpyro.infer.reparam import Reparam
 
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.physics import battery as bat
+from uavuq_bayes.probabilistic import recurrences
 from uavuq_bayes.probabilistic.sites import sample
 from uavuq_bayes.uncertainty.taxonomy import get
 
@@ -315,20 +316,17 @@ def _experiment_voltage(params: bat.BatteryParams, d: dict, soc=1.0):
     # Temperature target T_ambient + heat * current, heat = tau_T eta / m_C.
     ambient = (b_t + n_t) * params.T_ambient
     current_t = (b_t * previous(d["current"], 0.0) + n_t * d["current"]) * params.tau_T / params.m_C
-
-    def step(carry, inp):
-        v_p, v_n, temp = carry
-        cp, tp, cn, tn, ct, amb, it, vo = inp
-        v_p1 = cp * v_p + temp * tp
-        v_n1 = cn * v_n + temp * tn
-        eta = vo + 0.5 * (v_p + v_p1 + v_n + v_n1)
-        temp1 = ct * temp + amb + eta * it
-        # Values at the block centre: a slow lag's block mean to second order.
-        return (v_p1, v_n1, temp1), (v_p1, v_n1, temp1)
-
-    start = (zero[0], zero[0], zero[0] + params.T_ambient)
-    inputs = (c_p, target_p, c_n, target_n, c_t, ambient, current_t, v_o)
-    _, (v_p, v_n, temp) = jax.lax.scan(step, start, inputs)
+    # From block to block (v_p, v_n, temp) move by one affine map, the heat taken at the
+    # lags' mean over the block (a slow lag's block mean to second order): v_p1 = c_p v_p +
+    # temp target_p, likewise v_n1, temp1 = c_t temp + ambient + current_t (v_o + (v_p + v_p1
+    # + v_n + v_n1) / 2); values at the block centre. Composed as a prefix of those maps.
+    half = 0.5 * current_t
+    m = ((c_p, zero, target_p), (zero, c_n, target_n),
+         (half * (1.0 + c_p), half * (1.0 + c_n), c_t + half * (target_p + target_n)))  # fmt: skip
+    # The start, rested at T_ambient, folded into the first block's offset.
+    first = jnp.where(jnp.arange(zero.shape[0]) == 0, params.T_ambient, 0.0)
+    b = (first * target_p, first * target_n, ambient + current_t * v_o + first * m[2][2])
+    v_p, v_n, temp = recurrences.affine_system(m, b)
     x = jnp.stack([q_s_p, q_b_p, q_b_n, q_s_n, v_o, v_p, v_n, temp])
     return bat.voltage(params, x), x.T
 

@@ -43,6 +43,7 @@ import numpyro.distributions as dist
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.physics import battery as bat
 from uavuq_bayes.probabilistic import battery as pb
+from uavuq_bayes.probabilistic import recurrences
 from uavuq_bayes.probabilistic.sites import sample
 
 CALIBRATED = ("q_mobile", "R_o", "t_diffusion", "t_sp", "t_sn")
@@ -58,30 +59,27 @@ R_O_SD = 1.0  # log-normal sigma of R_o about the datasheet value scaled to the 
 
 class CellData(eqx.Module):
     """Bench tests on the block grid (:class:`~uavuq_bayes.probabilistic.battery.BatteryData`)
-    and, per block, its samples' currents ``i`` (A, ``(E, M, B)``, zero-padded), its constant
-    sampling step ``h`` (s) and the time from each sample to the block's end, ``to_end`` (s),
-    what the surface charge needs for a calibrated ``t_diffusion``."""
+    and, per block, its samples' currents ``i`` (A, ``(E, M, B)``, right-aligned: zero-padded
+    in front) and its constant sampling step ``h`` (s), what the surface charge needs for a
+    calibrated ``t_diffusion``."""
 
     blocks: pb.BatteryData
     i: jax.Array
     h: jax.Array  # (E, M)
-    to_end: jax.Array  # (E, M, B): (n - 1 - j) h for sample j of the block's n (0 on padding)
 
 
 def _per_block(frame, block: int, m: int, name: str):
     t = frame["time_s"].to_numpy(float)
     current = frame["current_a"].to_numpy(float)
-    i, to_end, h = np.zeros((m, block)), np.zeros((m, block)), np.ones(m)
+    i, h = np.zeros((m, block)), np.ones(m)
     for b, first in enumerate(range(1, min(t.size, 1 + m * block), block)):
         rows = slice(first, min(first + block, t.size))
         steps = t[rows] - t[first - 1 : rows.stop - 1]
         if not np.allclose(steps, steps[0], rtol=1e-6):
             raise InputError(f"{name}: the sampling step changes within rows {first}-"
                              f"{rows.stop - 1}; the new-cell fit needs it constant")  # fmt: skip
-        n = steps.size
-        i[b, :n], h[b] = current[rows], steps[0]
-        to_end[b, :n] = (n - 1 - np.arange(n)) * steps[0]
-    return i, h, to_end
+        i[b, block - steps.size :], h[b] = current[rows], steps[0]
+    return i, h
 
 
 def prepare(
@@ -93,36 +91,35 @@ def prepare(
                                  process_noise=False)  # fmt: skip
     m = blocks.shape[1]
     parts = [_per_block(f, block, m, name) for f, name in zip(frames, names, strict=True)]
-    i, h, to_end = (jnp.asarray(np.stack(p)) for p in zip(*parts, strict=True))
-    return CellData(blocks, i, h, to_end), voltage
+    i, h = (jnp.asarray(np.stack(p)) for p in zip(*parts, strict=True))
+    return CellData(blocks, i, h), voltage
 
 
 def _surface_change(params: bat.BatteryParams, d: CellData, moved, count):
     """Block means of the change of ``q_s_p`` (C) of one test: the charge moved, less the
     bulk-surface imbalance ``y``, the exact first-order lag of rate ``lam`` (A.2, A.3) of a
     current held over each sample, ``y' = lam (u - y)``, ``u = -i / (v_s lam)``. Over a
-    block of ``n`` samples of step ``h``, with ``p = exp(-lam h)``::
+    block of ``n`` samples of step ``h``, with ``p = exp(-lam h)`` and ``H = sum_j p^(n-1-j)
+    u_j`` (Horner's rule over the right-aligned samples)::
 
-        y_end  = p^n y_0 + (1 - p) sum_j p^(n-1-j) u_j
-        y_mean = y_0 p (1 - p^n) / (n (1 - p)) + sum_j (1 - p^(n-j)) u_j / n
+        y_end  = p^n y_0 + (1 - p) H
+        y_mean = y_0 p (1 - p^n) / (n (1 - p)) + (sum_j u_j - p H) / n
 
     and from block to block a linear recurrence in ``y_0``.
     """
     v_s, v_b = params.v_s, params.v_b
     lam = (1.0 / v_s + 1.0 / v_b) / params.t_diffusion
-    u = -d.i / (v_s * lam)
     p = jnp.exp(-lam * d.h)
-    p_n = jnp.exp(-lam * d.h * count)
-    decay = jnp.exp(-lam * d.to_end)  # p^(n-1-j); padding has u = 0
-    c_end = (1.0 - p) * jnp.sum(decay * u, axis=-1)
-    c_mean = jnp.sum(u * (1.0 - p[:, None] * decay), axis=-1) / count
+    horner = jnp.zeros_like(p)
+    for j in range(d.i.shape[-1]):
+        horner = horner * p + d.i[..., j]
+    scale = -1.0 / (v_s * lam)  # u = scale i
+    c_end = (1.0 - p) * scale * horner
+    c_mean = scale * (jnp.sum(d.i, axis=-1) - p * horner) / count
     a_mean = p * -jnp.expm1(-lam * d.h * count) / (count * -jnp.expm1(-lam * d.h))
-
-    def block(y, inp):
-        a_e, c_e, a_m, c_m = inp
-        return a_e * y + c_e, a_m * y + c_m
-
-    _, diff = jax.lax.scan(block, jnp.zeros(()), (p_n, c_end, a_mean, c_mean))
+    y_end = recurrences.affine(jnp.exp(-lam * d.h * count), c_end)
+    y_start = jnp.concatenate([jnp.zeros(1, y_end.dtype), y_end[:-1]])
+    diff = a_mean * y_start + c_mean
     return (moved - v_b * diff) * v_s / (v_s + v_b)
 
 
@@ -130,7 +127,7 @@ def _surface_change(params: bat.BatteryParams, d: CellData, moved, count):
 def block_voltage(params: bat.BatteryParams, data: CellData, soc_0: jax.Array) -> jax.Array:
     """Noise-free block-mean voltage (V), ``(E, M)``, each test from rest at ``soc_0[e]``."""
     b = data.blocks
-    per_test = CellData(None, data.i, data.h, data.to_end)
+    per_test = CellData(None, data.i, data.h)
     dq = jax.vmap(lambda d, *a: _surface_change(params, d, *a))(per_test, b.moved, b.count)
     fields = {"dq_s_p": dq, "dq_s_n": -dq, "moved": b.moved, "i_o": b.i_o,
               "current": b.current, "dt": b.dt, "lead": b.lead}  # fmt: skip
@@ -140,21 +137,20 @@ def block_voltage(params: bat.BatteryParams, data: CellData, soc_0: jax.Array) -
 
 def _ou_filter(y, mean, var_e, dt, real, sigma_d, ell_d):
     """Kalman filter of one test's block means ``y = mean + delta + e``: ``log p(y_b | y_<b)``;
-    ``delta`` stationary OU, ``a = exp(-dt / ell_d)`` from one block to the next."""
+    ``delta`` stationary OU, ``a = exp(-dt / ell_d)`` from one block to the next. Its
+    variances and then its means are prefixes of composable maps
+    (:mod:`~uavuq_bayes.probabilistic.recurrences`), not a sequential loop."""
     a = jnp.exp(-dt / ell_d)
-    q = sigma_d**2 * (1.0 - a * a)
-
-    def step(carry, inp):
-        m, p = carry
-        y_b, mu_b, ve_b, a_b, q_b = inp
-        m, p = a_b * m, a_b * a_b * p + q_b
-        s = p + ve_b
-        v = y_b - mu_b - m
-        k = p / s
-        return (m + k * v, p * (1.0 - k)), -0.5 * (jnp.log(2.0 * jnp.pi * s) + v * v / s)
-
-    start = (jnp.zeros((), y.dtype), sigma_d**2)
-    _, ll = jax.lax.scan(step, start, (y, mean, var_e, a, q))
+    q = sigma_d**2 * -jnp.expm1(-2.0 * dt / ell_d)
+    p0 = sigma_d**2 + jnp.zeros((1,), y.dtype)
+    p = recurrences.filtered_variance(a, q, var_e, p0[0])
+    predicted = a * a * jnp.concatenate([p0, p[:-1]]) + q
+    s = predicted + var_e
+    gain = predicted / s
+    r = y - mean
+    m = recurrences.affine(a * (1.0 - gain), gain * r)  # filtered means
+    v = r - a * jnp.concatenate([jnp.zeros((1,), y.dtype), m[:-1]])
+    ll = -0.5 * (jnp.log(2.0 * jnp.pi * s) + v * v / s)
     return jnp.where(real, ll, 0.0)
 
 
