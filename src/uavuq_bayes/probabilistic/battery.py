@@ -300,7 +300,7 @@ def _experiment_voltage(params: bat.BatteryParams, d: dict, soc=1.0):
     def lag(tau):
         # Exact over held targets: the previous block's until this block's current starts,
         # y1 = c_y y + c_before target_before + c_now target. Coefficients from the (fixed)
-        # time constants and sample times, outside the scan.
+        # time constants and sample times, outside the recurrence.
         a_before, a_lead = jnp.exp(-(d["dt"] - d["lead"]) / tau), jnp.exp(-d["lead"] / tau)
         return a_lead * a_before, a_lead * (1.0 - a_before), 1.0 - a_lead
 
