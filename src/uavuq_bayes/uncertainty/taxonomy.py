@@ -25,6 +25,7 @@ import numpyro.distributions as dist
 from uavuq_bayes.physics.battery import BatteryParams
 from uavuq_bayes.physics.esc import ESCParams
 from uavuq_bayes.physics.motor import MotorParams
+from uavuq_bayes.physics.vehicle import apc_10x4_7_sf, motor_780kv
 
 
 class Space(enum.Enum):
@@ -137,6 +138,11 @@ def describe(d: dist.Distribution) -> str:
 _BATTERY = BatteryParams()
 _MOTOR = MotorParams()
 _ESC = ESCParams()
+_ROTOR = motor_780kv()  # the multirotor's motor (physics/vehicle.py)
+_PROP = apc_10x4_7_sf()  # its propeller, UIUC static data at hover
+# The UIUC static table of the APC 10x4.7 SF spans C_T 0.106-0.130 and C_P 0.043-0.053 over
+# 2400-6500 rpm, about +-10 % about the hover row: the log-normal spread of both coefficients.
+SIGMA_PROPELLER = 0.1
 
 # Paper Figure 4: sigma^2 = 10 C^2/s for both positive-electrode charges.
 SIGMA_Q_PAPER = math.sqrt(10.0)
@@ -193,6 +199,14 @@ _QUANTITIES = (
        _lognormal(_MOTOR.L_M, 0.05)),
     _q("k_e", _P, "V s/rad", "motor", _MOTOR_ENTERS, "back-EMF (torque) constant",
        _lognormal(_MOTOR.k_e, 0.02)),
+    _q("J_rotor", _P, "kg m^2", "motor", _MOTOR_ENTERS + "; J = J_rotor + J of the propeller",
+       "rotor inertia without the propeller (multirotor's 780 Kv motor)",
+       _lognormal(_ROTOR.J, 0.1)),
+    # Propeller (physics/propeller.py; the multirotor's APC 10x4.7 SF).
+    _q("c_t", _P, "-", "propeller", "T = c_t rho D^4 omega^2",
+       "thrust coefficient per (rad/s)^2", _lognormal(_PROP.c_t, SIGMA_PROPELLER)),
+    _q("c_q", _P, "-", "propeller", "T_l = c_q rho D^5 omega^2",
+       "torque coefficient per (rad/s)^2", _lognormal(_PROP.c_q, SIGMA_PROPELLER)),
     # Loads.
     _q("C_q_multiplier", Category.INPUT_EXTERNAL, "-", "propeller",
        "T_l = C_q_multiplier C_q omega^2", "propeller load torque off its nominal (air, gusts)",
@@ -207,6 +221,8 @@ _QUANTITIES = (
        _half_normal(0.05)),
     _q("sigma_omega", _E, "rad/s", "sensor", "y_omega = omega_m + N(0, sigma_omega^2)",
        "rotor speed sensor noise", _half_normal(1.0)),
+    _q("sigma_thrust", _E, "N", "sensor", "y_T = C_t omega^2 + N(0, sigma_thrust^2)",
+       "thrust load-cell noise", _half_normal(0.05)),
     _q("sigma_current", _E, "A", "sensor", "y_i = i_a + N(0, sigma_current^2)",
        "motor phase current sensor noise", _half_normal(0.1)),
     _q("current_offset", _A, "A", "esc", "y_i = P_in / V + current_offset + N(0, sigma_current^2)",
