@@ -418,13 +418,18 @@ def _most_chains(path: Path) -> int:
 @app.command("fit")
 @handles_input_errors
 def fit(
-    component: str = typer.Argument(..., help="battery | motor"),
+    component: str = typer.Argument(..., help="battery | motor | powertrain"),
     data: list[Path] = typer.Option(..., help="Characterisation data file (repeat for several)."),
     out: Path = typer.Option(..., help="Posterior InferenceData to write (NetCDF)."),
     params: Path | None = typer.Option(
         None,
         help="YAML of cell/motor parameters to hold fixed (section 'battery:'/'motor:' or top "
         "level); the rest keep their defaults or are calibrated.",
+    ),
+    prior: list[Path] = typer.Option(
+        [],
+        help="powertrain only: a battery or motor posterior (NetCDF) as the prior of the "
+        "variables it shares (repeat for both).",
     ),
     chains: int = typer.Option(4, help="NUTS chains (run in parallel on the available cores)."),
     warmup: int = typer.Option(1000, help="Warm-up iterations per chain."),
@@ -448,7 +453,8 @@ def fit(
 
         def run_fit(tmp):
             result["gate"] = calibrate(
-                component, data, tmp, params=params, chains=chains, warmup=warmup, draws=draws,
+                component, data, tmp, params=params, priors=prior, chains=chains,
+                warmup=warmup, draws=draws,
                 seed=seed, force=True, progress=report,
             )[1]  # fmt: skip
             report("writing", 0, 0)

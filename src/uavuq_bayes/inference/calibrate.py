@@ -21,13 +21,21 @@ COMPONENTS = tuple(BUILDERS)
 
 
 def problem(
-    component: str, paths: Sequence[str | Path], params: str | Path | None = None
+    component: str,
+    paths: Sequence[str | Path],
+    params: str | Path | None = None,
+    priors: Sequence[str | Path] = (),
 ) -> CalibrationProblem:
-    """The calibration problem of ``component`` ("battery" or "motor") on ``paths``."""
+    """The calibration problem of ``component`` (a key of ``BUILDERS``) on ``paths``;
+    ``priors``: component posteriors, for the powertrain only."""
     if component not in BUILDERS:
         raise InputError(f"unknown component {component!r} (calibratable: {', '.join(BUILDERS)})")
     if not paths:
         raise InputError(f"fit {component}: give at least one --data file")
+    if priors and component != "powertrain":
+        raise InputError(f"fit {component}: --prior is for the powertrain fit only")
+    if priors:
+        return BUILDERS[component]([Path(p) for p in paths], params, [Path(p) for p in priors])
     return BUILDERS[component]([Path(p) for p in paths], params)
 
 
@@ -37,6 +45,7 @@ def calibrate(
     out: str | Path,
     *,
     params: Path | None = None,
+    priors: Sequence[str | Path] = (),
     chains: int = 4,
     warmup: int = 1000,
     draws: int = 1000,
@@ -47,13 +56,14 @@ def calibrate(
     """Fit ``component`` to ``paths`` by NUTS, write ``out`` (NetCDF) and return the gate.
 
     ``params``: a YAML parameter file whose values the fit holds fixed (section
-    ``battery:``/``motor:`` or top level); ``progress(phase, done, total)`` or ``None``.
+    ``battery:``/``motor:`` or top level); ``priors``: component posteriors as priors of the
+    powertrain fit; ``progress(phase, done, total)`` or ``None``.
     """
     for name, value in (("chains", chains), ("warmup", warmup), ("draws", draws)):
         if value < 1:
             raise InputError(f"--{name} must be at least 1, got {value}")
     io.check_writable(out, force)
-    spec = problem(component, paths, params)
+    spec = problem(component, paths, params, priors)
     idata = nuts.fit(
         spec.model,
         spec.data,

@@ -28,6 +28,7 @@ from uavuq_bayes.physics import motor as mot
 from uavuq_bayes.physics import propeller as prop
 from uavuq_bayes.probabilistic import battery as pb
 from uavuq_bayes.probabilistic import motor as pm
+from uavuq_bayes.probabilistic import powertrain as ppt
 
 
 @dataclass(frozen=True)
@@ -255,4 +256,98 @@ def motor(paths: Sequence[Path], params: str | Path | None = None) -> Calibratio
     )
 
 
-BUILDERS: Mapping[str, Callable[..., CalibrationProblem]] = {"battery": battery, "motor": motor}
+# --- the powertrain ------------------------------------------------------------------------
+
+# Dense: k_e's posterior is far narrower than the others' and correlated with them; no
+# shrinkage of the warm-up covariance (as the motor's). Forward mode: a dozen coordinates
+# through long scans.
+POWERTRAIN_SAMPLER = nuts.Sampler(
+    target_accept=0.85, dense_mass=True, regularize_mass_matrix=False, forward_mode=True,
+    start=nuts.Laplace(starts=1),
+)  # fmt: skip
+
+
+def powertrain_base(params: str | Path | None = None):
+    """The multirotor preset's train (:func:`~uavuq_bayes.physics.vehicle.multirotor`) with
+    the cell's fixed parameters from ``params`` (as a battery fit's, section ``battery:``)."""
+    from uavuq_bayes.physics import vehicle
+
+    base = vehicle.multirotor().powertrain
+    return dataclasses.replace(base, battery=battery_fixed(params))
+
+
+def powertrain(
+    paths: Sequence[Path], params: str | Path | None = None, priors: Sequence[Path] = ()
+) -> CalibrationProblem:
+    """The joint fit of ``uavuq fit powertrain``: every file a thrust-stand test of the same
+    train from a full, rested pack; ``priors``: component posteriors (``--prior``) as the
+    priors of the variables they share (:mod:`uavuq_bayes.inference.component_prior`)."""
+    import jax.numpy as jnp
+
+    from uavuq_bayes.inference import component_prior
+
+    component = None
+    record = ["none (registry priors)"]
+    if priors:
+        names, loc, cov, record = component_prior.combine(priors)
+        component = ppt.ComponentPrior(
+            names, jnp.asarray(loc), jnp.asarray(np.linalg.cholesky(cov)),
+            "; ".join(str(p) for p in priors),
+        )  # fmt: skip
+    frames = [datasets.load_powertrain(p) for p in paths]
+    base = powertrain_base(params)
+    names = [Path(p).stem for p in paths]
+    tests, observed = ppt.stand_tests(frames, names)
+    fitted = np.concatenate([np.asarray(t.fitted) for t in tests])
+    period = [t.design.period for t in tests]
+    coords = {
+        "test": np.concatenate([np.full(t.fitted.shape[0], t.name) for t in tests]),
+        "time_s": np.concatenate(
+            [(np.asarray(t.design.start) - 1) * t.design.period for t in tests]
+        ),  # block start
+        "samples": np.concatenate([np.asarray(t.design.count) for t in tests]),
+    }
+    blocks = nuts.Points("block", fitted, None, coords)
+    labels = nuts.Labels(
+        points=dict.fromkeys(ppt.OBSERVED, blocks),
+        coords={"experiment": names},
+        constant_data={
+            "time_s": (
+                ("experiment", "sample"),
+                _padded([f["time_s"].to_numpy(float) for f in frames]),
+            ),
+            "throttle": (
+                ("experiment", "sample"),
+                _padded([f["throttle"].to_numpy(float) for f in frames]),
+            ),
+        },  # fmt: skip
+    )
+    attrs = {
+        "calibrated": list(ppt.CALIBRATED),
+        "fixed_parameters": "multirotor preset (physics/vehicle.py): ESC R_on = "
+        f"{base.esc.R_on:g} ohm, t_sw = {base.esc.t_sw:g} s, f_st = {base.esc.f_st:g} Hz; "
+        f"pole_pairs = {base.motor.pole_pairs}; propeller D = {base.propeller.D:g} m, rho = "
+        f"{base.propeller.rho:g} kg/m^3, J = {base.propeller.J:.6g} kg m^2; pack "
+        f"{base.n_series}S{base.n_parallel}P; cell: {params_json(base.battery)}",
+        "params_file": str(params) if params is not None else "none (defaults)",
+        "component_priors": record,
+        "likelihood": "quasi-static stand on blocks (physics/stand_blocks.py), block means of "
+        f"{ppt.BLOCK} samples, Gaussian sensor noise sigma / sqrt(n) per channel; the "
+        "one-sample block of each throttle change left out",
+        "sample_period_s": period,
+        "block_samples": ppt.BLOCK,
+    }
+    return CalibrationProblem(
+        model=ppt.powertrain_model,
+        data={"tests": tests, "base": base, "component": component},
+        observed=observed,
+        var_names=ppt.PARAMETER_NAMES,
+        sampler=POWERTRAIN_SAMPLER,
+        labels=labels,
+        attrs=attrs,
+    )
+
+
+BUILDERS: Mapping[str, Callable[..., CalibrationProblem]] = {
+    "battery": battery, "motor": motor, "powertrain": powertrain,
+}  # fmt: skip
