@@ -108,6 +108,12 @@ def test_table_lists_every_quantity_grouped_by_branch_and_names_the_empty_leaves
 
 def test_select_filters_by_component_and_category():
     motor = taxonomy.select(component="motor")
-    assert [q.name for q in motor] == ["B", "J", "R_s", "L_M", "k_e"]
+    assert [q.name for q in motor] == ["B", "J", "R_s", "L_M", "k_e", "J_rotor"]
     sensors = taxonomy.select(category=Category.MEASURE_EQUIPMENT)
-    assert {q.name for q in sensors} == {"sigma_v", "sigma_i", "sigma_omega", "sigma_current"}
+    assert {q.name for q in sensors} == {
+        "sigma_v",
+        "sigma_i",
+        "sigma_omega",
+        "sigma_thrust",
+        "sigma_current",
+    }
