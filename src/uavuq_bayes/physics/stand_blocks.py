@@ -8,10 +8,13 @@ split by time scale, the singular-perturbation form of that model:
 
 * **outer, slow**: the cell's states with the rotor at its steady speed ``w*(V, u)`` for the
   present bus voltage and throttle (:func:`steady_speed`, Newton on the torque balance), the
-  bus current ``i*(V, u)`` algebraic; one block of up to ``block`` samples of constant
-  throttle per step, the current over the block by Heun's predictor-corrector and the cell
-  integrated by RK4 under it (``n_rk`` steps per half block, the voltage at the block's
-  middle for the quadratic through start, middle and end);
+  bus current ``i*(V, u)`` algebraic; one block of constant throttle per step (up to
+  ``block`` samples in the spin-up window after a change, up to ``HOLD_S`` after it), the
+  current over the block by Heun's predictor-corrector with ``w*`` and ``i*`` linear in the bus
+  voltage across the block (one Newton solve per block), and the cell over each half block by
+  :func:`_cell_step`: its linear charge exchange exact, its lags exact toward their targets at
+  the half's start. The voltage at the block's middle gives the quadratic through start,
+  middle and end;
 * **inner, fast**: after each throttle change the rotor's spin-up from the old steady speed to
   the new one on the bus voltage at the change (held: the cell's fastest lag, the Ohmic drop's
   ``t_o``, is some 60 times the mechanical time constant), by RK4 over the first ``window``
@@ -20,7 +23,7 @@ split by time scale, the singular-perturbation form of that model:
   extra charge enters the cell through the blocks' currents (a second outer pass).
 
 Accuracy against :func:`~uavuq_bayes.physics.quasistatic.simulate_stand` at fine steps:
-tests/physics/test_stand_blocks.py and benchmarks/RESULTS.md.
+benchmarks/RESULTS.md ("Joint powertrain fit").
 
 Block means: ``speed_rad_s``, ``current_a``, ``thrust_n`` are means of the sample-period means
 over each block's samples; ``voltage_v`` the mean of the instantaneous pack voltages at the
@@ -40,21 +43,21 @@ from uavuq_bayes.physics import battery as bat
 from uavuq_bayes.physics import esc as esc_mod
 from uavuq_bayes.physics import motor as mot
 from uavuq_bayes.physics import powertrain as pt
-from uavuq_bayes.physics import quasistatic as qs
 
-NEWTON_ITERATIONS = 8
-BATTERY_MAX_STEP_S = 5.0  # s, longest RK4 step of the cell (its fastest lag t_o is about 6 s)
-WINDOW_S = 1.0  # s after a throttle change integrated by the inner solution
-INNER_MAX_STEP_S = 0.005  # s, longest RK4 step of the spin-up
+NEWTON_ITERATIONS = 3  # from the root without the inductance: converged to 1e-6 rad/s
+WINDOW_S = 1.0  # s after a throttle change resolved by the inner solution
+INNER_MAX_STEP_S = 0.01  # s, longest RK4 step of the spin-up (mechanical time constant ~0.1 s)
+HOLD_S = 10.0  # s, longest block after the spin-up window
 
 
 class Blocks(eqx.Module):
-    """One stand test cut into blocks: runs of at most ``block`` samples of one throttle.
+    """One stand test cut into blocks: runs of samples of one throttle.
 
     Block ``b`` holds samples ``start[b] .. start[b] + count[b] - 1`` (1-based sample ``k``:
-    the period ``(t_{k-1}, t_k]``); ``segment[b]`` is its run of constant throttle,
-    ``offset[b]`` the place of its first sample in that run. The inner solution of segment
-    ``s`` starts at ``t = (seg_start[s] - 1) T`` from the steady state of ``seg_prev[s]``.
+    the period ``(t_{k-1}, t_k]``); ``segment[b]`` is its run of constant throttle. Inside the
+    spin-up window (the first ``n_window`` samples of a run) blocks hold at most ``block``
+    samples, after it at most ``HOLD_S`` seconds. The inner solution of segment ``s`` starts at
+    the run's first sample from the steady state of ``seg_prev[s]``.
     """
 
     throttle: jax.Array  # (n_blocks,)
@@ -66,7 +69,6 @@ class Blocks(eqx.Module):
     seg_prev: jax.Array  # (n_segments,) throttle before the change (0 for the first: at rest)
     seg_first_block: jax.Array  # (n_segments,) int, the block where the segment starts
     period: float = eqx.field(static=True)  # s
-    n_rk: int = eqx.field(static=True)  # RK4 steps of the cell per half block
     n_window: int = eqx.field(static=True)  # samples of the inner solution
     n_sub: int = eqx.field(static=True)  # inner RK4 steps per sample
 
@@ -74,18 +76,21 @@ class Blocks(eqx.Module):
 def blocks(throttle: np.ndarray, period: float, block: int) -> Blocks:
     """:class:`Blocks` of a test whose sample ``k >= 1`` has ``throttle[k]`` over ``(t_{k-1},
     t_k]`` (row 0 the stand at rest): runs of constant throttle cut into blocks of ``block``
-    samples, the first sample of each run a block of its own (it holds the throttle change)."""
+    samples inside the spin-up window and of up to ``HOLD_S`` after it, the first sample of
+    each run a block of its own (it holds the throttle change)."""
     u = np.asarray(throttle, dtype=float)[1:]
     change = np.flatnonzero(np.diff(u) != 0.0) + 1
     seg_starts = np.concatenate([[0], change])  # 0-based in u
     seg_ends = np.concatenate([change, [u.size]])
     n_window = max(1, math.ceil(WINDOW_S / period - 1e-9))
+    hold = max(block, math.floor(HOLD_S / period + 1e-9))
     n_sub = max(1, math.ceil(period / INNER_MAX_STEP_S - 1e-9))
     starts, counts, segs, offsets = [], [], [], []
     first_block = []
     for s, (a, e) in enumerate(zip(seg_starts, seg_ends, strict=True)):
         first_block.append(len(starts))
-        edges = [a, a + 1, *range(a + 1 + block, e, block), e]
+        w = min(e, a + n_window)
+        edges = [a, a + 1, *range(a + 1 + block, w, block), w, *range(w + hold, e, hold), e]
         edges = sorted(set(x for x in edges if x <= e))
         for lo, hi in zip(edges[:-1], edges[1:], strict=True):
             starts.append(lo + 1)
@@ -96,7 +101,6 @@ def blocks(throttle: np.ndarray, period: float, block: int) -> Blocks:
     j = np.arange(n_window)
     inside = (j[None, :] >= offsets[:, None]) & (j[None, :] < (offsets + counts)[:, None])
     weights = inside / counts[:, None]
-    longest = float(counts.max()) * period
     return Blocks(
         throttle=jnp.asarray(u[starts - 1]),
         count=jnp.asarray(counts, dtype=float),
@@ -107,107 +111,160 @@ def blocks(throttle: np.ndarray, period: float, block: int) -> Blocks:
         seg_prev=jnp.asarray(np.concatenate([[0.0], u[seg_starts[1:] - 1]])),
         seg_first_block=jnp.asarray(first_block),
         period=float(period),
-        n_rk=max(1, math.ceil(0.5 * longest / BATTERY_MAX_STEP_S - 1e-9)),
         n_window=n_window,
         n_sub=n_sub,
     )
 
 
-def _torque(params: pt.PowertrainParams, w, V, duty):
+class Train(eqx.Module):
+    """The motor, ESC and propeller constants the stand's algebra needs, in real arithmetic:
+    the ESC's phasor per volt of bus and unit throttle (``u1``, linear in both) is computed
+    once, not at every evaluation."""
+
+    ke1: jax.Array  # V s/rad, K1 k_e
+    R: jax.Array  # ohm, R_s + R_on
+    pL: jax.Array  # H, pole_pairs L_M
+    B: jax.Array  # N m s/rad
+    C_q: jax.Array  # N m s^2
+    C_t: jax.Array  # N s^2
+    J: jax.Array  # kg m^2, rotor and propeller
+    u1_re: jax.Array  # -, phasor of the phase voltage per bus volt at unit throttle
+    u1_im: jax.Array
+    k_sw: jax.Array  # s, f_st t_sw / 2: switching loss per volt and ampere
+
+
+def train(params: pt.PowertrainParams) -> Train:
+    """:class:`Train` of ``params`` (:func:`~uavuq_bayes.physics.powertrain.loaded_motor`)."""
     m = pt.loaded_motor(params)
-    i_q, _ = qs.steady_currents(params, w, V, duty)
-    return 1.5 * mot.K1 * m.k_e * i_q - m.B * w - params.propeller.C_q * w * jnp.abs(w)
+    u1 = esc_mod.fundamental_phase_voltage(params.esc, 1.0, 1.0)
+    return Train(
+        mot.K1 * m.k_e, m.R_s, m.pole_pairs * m.L_M, m.B, params.propeller.C_q,
+        params.propeller.C_t, m.J, u1.real, u1.imag, 0.5 * params.esc.f_st * params.esc.t_sw,
+    )  # fmt: skip
+
+
+def _currents(c: Train, w, V, duty):
+    """``(i_q, i_d, U_re, U_im)``: :func:`~uavuq_bayes.physics.quasistatic.steady_currents`
+    and the phase-voltage phasor, in real arithmetic."""
+    u_re, u_im = duty * V * c.u1_re, duty * V * c.u1_im
+    x = c.pL * w
+    e_re = u_re - c.ke1 * w
+    z2 = c.R**2 + x**2
+    return (e_re * c.R + u_im * x) / z2, (u_im * c.R - e_re * x) / z2, u_re, u_im
+
+
+def _torque(c: Train, w, V, duty):
+    i_q = _currents(c, w, V, duty)[0]
+    return 1.5 * c.ke1 * i_q - c.B * w - c.C_q * w * jnp.abs(w)
+
+
+def _bus_current(c: Train, w, V, duty):
+    """:func:`~uavuq_bayes.physics.quasistatic.bus_current` in real arithmetic."""
+    i_q, i_d, u_re, u_im = _currents(c, w, V, duty)
+    s = i_q**2 + i_d**2
+    abs_sum = jnp.where(s > 0.0, 6.0 / jnp.pi * jnp.sqrt(jnp.where(s > 0.0, s, 1.0)), 0.0)
+    return 1.5 * (u_re * i_q + u_im * i_d) / V + c.k_sw * abs_sum
+
+
+def _torque_slope(c: Train, w, V, duty):
+    """``(torque, d torque / d w)`` at speed ``w``."""
+    return jax.jvp(lambda w: _torque(c, w, V, duty), (w,), (jnp.ones_like(w),))
 
 
 @jax.custom_jvp
-def steady_speed(params: pt.PowertrainParams, V, duty) -> jax.Array:
+def steady_speed(c: Train, V, duty) -> jax.Array:
     """Steady rotor speed (rad/s) at bus ``V`` and throttle ``duty``: Newton on the torque
     balance from the root of its quadratic without the inductance (as
     :func:`~uavuq_bayes.physics.powertrain.steady_speed`, which bisects). Differentiated by the
     implicit function theorem, not through the iterations."""
-    m = pt.loaded_motor(params)
-    ke1 = mot.K1 * m.k_e
-    u = duty * esc_mod.fundamental_phase_voltage(params.esc, V, 1.0)
-    c_q = params.propeller.C_q
-    b = m.B + 1.5 * ke1**2 / m.R_s
-    c = jnp.maximum(1.5 * ke1 * u.real / m.R_s, 0.0)
-    w0 = 2.0 * c / (b + jnp.sqrt(b**2 + 4.0 * c_q * c))
-
-    def newton(_, w):
-        r, dr = jax.jvp(lambda w: _torque(params, w, V, duty), (w,), (jnp.ones_like(w),))
-        return jnp.maximum(w - r / dr, 0.0)
-
-    return jax.lax.fori_loop(0, NEWTON_ITERATIONS, newton, w0)
+    b = c.B + 1.5 * c.ke1**2 / c.R
+    a = jnp.maximum(1.5 * c.ke1 * duty * V * c.u1_re / c.R, 0.0)
+    w = 2.0 * a / (b + jnp.sqrt(b**2 + 4.0 * c.C_q * a))
+    for _ in range(NEWTON_ITERATIONS):  # unrolled: a loop in the block scan costs more
+        r, dr = _torque_slope(c, w, V, duty)
+        w = jnp.maximum(w - r / dr, 0.0)
+    return w
 
 
 @steady_speed.defjvp
 def _steady_speed_jvp(primals, tangents):
-    params, V, duty = primals
-    w = steady_speed(params, V, duty)
-    dr_dw = jax.jvp(lambda w: _torque(params, w, V, duty), (w,), (jnp.ones_like(w),))[1]
+    c, V, duty = primals
+    w = steady_speed(c, V, duty)
+    dr_dw = _torque_slope(c, w, V, duty)[1]
     dr = jax.jvp(lambda p, v, u: _torque(p, w, v, u), primals, tangents)[1]
     # At rest (duty 0) the balance has its root at the boundary: no sensitivity.
     return w, jnp.where(w > 0.0, -dr / dr_dw, 0.0)
 
 
-def _cell_rk4(params: pt.PowertrainParams, x, i_bus, h, n: int):
-    """The cell's states after ``h`` (s) at a held pack current ``i_bus`` (A), ``n`` RK4 steps."""
+def _cell_step(params: pt.PowertrainParams, x, i_bus, h):
+    """The cell's states after ``h`` (s) at a held pack current ``i_bus`` (A): the charges'
+    linear surface-bulk exchange (A.1)-(A.3) exactly, every lag (A.8) and the temperature
+    exactly toward its target at the step's start (exponential Euler)."""
     cell, i = params.battery, i_bus / params.n_parallel
-    dt = h / n
+    v_s, v_b = cell.v_s, cell.v_b
+    k = (1.0 / v_s + 1.0 / v_b) / cell.t_diffusion
+    decay = jnp.exp(-k * h)
 
-    for _ in range(n):  # a few steps: unrolled, a nested loop costs more than it saves
-        k1 = bat.derivatives(cell, x, i)
-        k2 = bat.derivatives(cell, x + 0.5 * dt * k1, i)
-        k3 = bat.derivatives(cell, x + 0.5 * dt * k2, i)
-        k4 = bat.derivatives(cell, x + dt * k3, i)
-        x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return x
+    def electrode(q_s, q_b, i_s):  # i_s: current into the surface
+        total = q_s + q_b + i_s * h
+        dev = (q_b / v_b - q_s / v_s) * decay - i_s / (v_s * k) * (1.0 - decay)
+        q_s1 = (total / v_b - dev) / (1.0 / v_s + 1.0 / v_b)
+        return q_s1, total - q_s1
+
+    q_s_p, q_b_p = electrode(x[bat.Q_S_P], x[bat.Q_B_P], i)
+    q_s_n, q_b_n = electrode(x[bat.Q_S_N], x[bat.Q_B_N], -i)
+    lags = slice(bat.V_O, bat.T_B + 1)
+    tau = jnp.stack([cell.t_o, cell.t_sp, cell.t_sn, cell.tau_T])
+    target = x[lags] + tau * bat.derivatives(cell, x, i)[lags]
+    y = target + (x[lags] - target) * jnp.exp(-h / tau)
+    return jnp.concatenate([jnp.stack([q_s_p, q_b_p, q_b_n, q_s_n]), y])
 
 
 def _pack_voltage(params, x):
     return params.n_series * bat.voltage(params.battery, x)
 
 
+def _steady(c: Train, V, u):
+    w = steady_speed(c, V, u)
+    return w, _bus_current(c, w, V, u)
+
+
 def _outer(params: pt.PowertrainParams, d: Blocks, extra_current, x0):
     """Block by block: the cell under the steady current (plus ``extra_current``, the block's
-    mean spin-up excess). Returns per block the pack voltage at its start, middle and end, and
-    the steady speed and current at the block's mean voltage."""
+    mean spin-up excess), Heun's predictor-corrector on the current with the steady state
+    linear in the bus voltage over the block. Returns per block the pack voltage at its start,
+    middle and end, and the steady speed and current at the block's mean voltage."""
 
-    def block(x, inp):
+    c = train(params)
+
+    def block(carry, inp):
+        x, V0 = carry
         u, n, extra = inp
         h = n * d.period
-        V0 = _pack_voltage(params, x)
-        i0 = qs.bus_current(params, steady_speed(params, V0, u), V0, u) + extra
-        V1p = _pack_voltage(params, _cell_rk4(params, x, i0, h, 1))  # predictor
-        i1 = qs.bus_current(params, steady_speed(params, V1p, u), V1p, u) + extra
-        i = 0.5 * (i0 + i1)
-        x_mid = _cell_rk4(params, x, i, 0.5 * h, d.n_rk)
-        x1 = _cell_rk4(params, x_mid, i, 0.5 * h, d.n_rk)
+        (w0, i0), (dw, di) = jax.jvp(lambda V: _steady(c, V, u), (V0,), (jnp.ones_like(V0),))
+        V1p = _pack_voltage(params, _cell_step(params, x, i0 + extra, h))  # predictor
+        i = i0 + extra + 0.5 * di * (V1p - V0)
+        x_mid = _cell_step(params, x, i, 0.5 * h)
+        x1 = _cell_step(params, x_mid, i, 0.5 * h)
         Vm, V1 = _pack_voltage(params, x_mid), _pack_voltage(params, x1)
-        V_mean = (V0 + 4.0 * Vm + V1) / 6.0  # Simpson: the mean over the block's time
-        w = steady_speed(params, V_mean, u)
-        return x1, (V0, Vm, V1, w, qs.bus_current(params, w, V_mean, u))
+        dV = (V0 + 4.0 * Vm + V1) / 6.0 - V0  # Simpson: the mean over the block's time
+        return (x1, V1), (V0, Vm, V1, w0 + dw * dV, i0 + di * dV)
 
-    return jax.lax.scan(block, x0, (d.throttle, d.count, extra_current))[1]
+    start = (x0, _pack_voltage(params, x0))
+    return jax.lax.scan(block, start, (d.throttle, d.count, extra_current))[1]
 
 
 def _spin_up(params: pt.PowertrainParams, d: Blocks, V, u_prev, u):
     """Period means over the first ``n_window`` samples after a change from the steady state
     of ``u_prev`` to throttle ``u`` on a held bus ``V``, less the steady values at ``u``:
-    ``(speed, thrust, current)``, each ``(n_window,)``."""
+    ``(speed, thrust, current)``, each ``(n_window,)``; RK4, ``n_sub`` steps per sample."""
+    c = train(params)
     h = d.period / d.n_sub
-    C_t = params.propeller.C_t
-    J = pt.loaded_motor(params).J
 
     def f(y):
         w = y[0]
         return jnp.stack(
-            [
-                _torque(params, w, V, u) / J,
-                w,
-                C_t * w * jnp.abs(w),
-                qs.bus_current(params, w, V, u),
-            ]
+            [_torque(c, w, V, u) / c.J, w, c.C_t * w * jnp.abs(w), _bus_current(c, w, V, u)]
         )
 
     def rk4(y, _):
@@ -221,11 +278,11 @@ def _spin_up(params: pt.PowertrainParams, d: Blocks, V, u_prev, u):
         y1 = jax.lax.scan(rk4, y, None, length=d.n_sub)[0]
         return y1, y1[1:] - y[1:]
 
-    w0 = steady_speed(params, V, u_prev)
+    w0 = steady_speed(c, V, u_prev)
     y0 = jnp.stack([w0, 0.0 * w0, 0.0 * w0, 0.0 * w0])
     means = jax.lax.scan(sample, y0, None, length=d.n_window)[1] / d.period
-    w_inf = steady_speed(params, V, u)
-    steady = jnp.stack([w_inf, C_t * w_inf**2, qs.bus_current(params, w_inf, V, u)])
+    w_inf = steady_speed(c, V, u)
+    steady = jnp.stack([w_inf, c.C_t * w_inf**2, _bus_current(c, w_inf, V, u)])
     return (means - steady).T
 
 
