@@ -26,6 +26,7 @@ from uavuq_bayes.inference import nuts
 from uavuq_bayes.physics import battery as bat
 from uavuq_bayes.physics import motor as mot
 from uavuq_bayes.physics import propeller as prop
+from uavuq_bayes.physics import stand_blocks as sb
 from uavuq_bayes.probabilistic import battery as pb
 from uavuq_bayes.probabilistic import motor as pm
 from uavuq_bayes.probabilistic import powertrain as ppt
@@ -332,7 +333,8 @@ def powertrain(
         "params_file": str(params) if params is not None else "none (defaults)",
         "component_priors": record,
         "likelihood": "quasi-static stand on blocks (physics/stand_blocks.py), block means of "
-        f"{ppt.BLOCK} samples, Gaussian sensor noise sigma / sqrt(n) per channel; the "
+        f"up to {ppt.BLOCK} samples in the {sb.WINDOW_S:g} s after a throttle change and of up "
+        f"to {sb.HOLD_S:g} s after it, Gaussian sensor noise sigma / sqrt(n) per channel; the "
         "one-sample block of each throttle change left out",
         "sample_period_s": period,
         "block_samples": ppt.BLOCK,
