@@ -209,3 +209,17 @@ def manifest_entry(path: str | Path) -> dict | None:
         return None
     files = (yaml.safe_load(manifest.read_text()) or {}).get("files", {})
     return files.get(path.name)
+
+
+def uniform_step(t: np.ndarray, name: str, start: str) -> float:
+    """The sampling step (s) of a test's ``time_s`` column ``t``, which must start at 0 (what
+    ``start`` names) and be uniformly sampled; an :class:`InputError` naming ``name`` (and the
+    row) otherwise."""
+    if t[0] != 0.0:
+        raise InputError(f"{name}: time_s must start at 0 ({start}), got {t[0]:g}")
+    steps = np.diff(t)
+    dt = float(steps.mean())
+    bad = np.flatnonzero(np.abs(steps - dt) > 1e-6 * dt)
+    if bad.size:
+        raise InputError(f"{name}: row {bad[0] + 2}: time_s is not uniformly sampled")
+    return dt

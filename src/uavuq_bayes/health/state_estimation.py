@@ -30,6 +30,7 @@ import numpy as np
 from uavuq_bayes import datasets, parallel
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.physics import battery as bat
+from uavuq_bayes.physics.integrators import rk4_step
 from uavuq_bayes.uncertainty import taxonomy
 
 UPDATE_DT = 10.0  # s, time between measurement updates
@@ -75,11 +76,7 @@ def _rk4(params, x, currents, h):
         return bat.derivatives(params, y, i)
 
     def sub(y, i):
-        k1 = f(y, i)
-        k2 = f(y + 0.5 * h * k1, i)
-        k3 = f(y + 0.5 * h * k2, i)
-        k4 = f(y + h * k3, i)
-        return y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4), None
+        return rk4_step(lambda x: f(x, i), y, h), None
 
     return jax.lax.scan(sub, x, currents)[0]
 

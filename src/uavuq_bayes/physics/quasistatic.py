@@ -30,6 +30,7 @@ from uavuq_bayes.physics import battery as bat
 from uavuq_bayes.physics import esc as esc_mod
 from uavuq_bayes.physics import motor as mot
 from uavuq_bayes.physics import powertrain as pt
+from uavuq_bayes.physics.integrators import rk4_step
 
 OMEGA, INT_OMEGA, INT_THRUST, CHARGE = range(4)  # speed, its integral, thrust and charge integrals
 BATTERY = slice(4, 4 + len(bat.STATE_NAMES))
@@ -94,11 +95,7 @@ def simulate_stand(params: pt.PowertrainParams, throttle, period: float, n_sub: 
     h = period / n_sub
 
     def rk4(y, duty):
-        k1 = derivatives(params, y, duty)
-        k2 = derivatives(params, y + 0.5 * h * k1, duty)
-        k3 = derivatives(params, y + 0.5 * h * k2, duty)
-        k4 = derivatives(params, y + h * k3, duty)
-        return y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4), None
+        return rk4_step(lambda x: derivatives(params, x, duty), y, h), None
 
     def sample(y, duty):
         y1 = jax.lax.scan(rk4, y, jnp.broadcast_to(duty, (n_sub,)))[0]

@@ -43,6 +43,7 @@ from uavuq_bayes.physics import battery as bat
 from uavuq_bayes.physics import esc as esc_mod
 from uavuq_bayes.physics import motor as mot
 from uavuq_bayes.physics import powertrain as pt
+from uavuq_bayes.physics.integrators import rk4_step
 
 NEWTON_ITERATIONS = 3  # from the root without the inductance: converged to 1e-6 rad/s
 WINDOW_S = 1.0  # s after a throttle change resolved by the inner solution
@@ -268,11 +269,7 @@ def _spin_up(params: pt.PowertrainParams, d: Blocks, V, u_prev, u):
         )
 
     def rk4(y, _):
-        k1 = f(y)
-        k2 = f(y + 0.5 * h * k1)
-        k3 = f(y + 0.5 * h * k2)
-        k4 = f(y + h * k3)
-        return y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4), None
+        return rk4_step(f, y, h), None
 
     def sample(y, _):
         y1 = jax.lax.scan(rk4, y, None, length=d.n_sub)[0]

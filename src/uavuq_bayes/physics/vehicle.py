@@ -33,6 +33,7 @@ from uavuq_bayes.physics import esc as esc_mod
 from uavuq_bayes.physics import motor as mot
 from uavuq_bayes.physics import powertrain as pt
 from uavuq_bayes.physics import propeller as prop
+from uavuq_bayes.physics.integrators import rk4_step
 
 G_0 = 9.80665  # m/s^2, standard gravity
 
@@ -243,11 +244,7 @@ def hover_endurance(vehicle: Vehicle, soc=1.0, dt: float = 1.0, t_max: float = 7
     def step(carry):
         t, x, q, e, _, _ = carry
         V0, i0 = pack(x)
-        k1 = f(x)
-        k2 = f(x + 0.5 * dt * k1)
-        k3 = f(x + 0.5 * dt * k2)
-        k4 = f(x + dt * k3)
-        x1 = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        x1 = rk4_step(f, x, dt)
         V1, i1 = pack(x1)
         # The charge and energy by the trapezoidal rule (the pack current is smooth).
         return t + dt, x1, q + 0.5 * dt * (i0 + i1), e + 0.5 * dt * (V0 * i0 + V1 * i1), V0, V1

@@ -42,10 +42,12 @@ import numpyro
 import numpyro.distributions as dist
 from jax.custom_derivatives import SymbolicZero
 
+from uavuq_bayes.datasets import uniform_step
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.physics import motor as mot
 from uavuq_bayes.physics import powertrain as pt
 from uavuq_bayes.physics import propeller as prop
+from uavuq_bayes.physics.integrators import rk4_step
 from uavuq_bayes.probabilistic.sites import sample
 
 if TYPE_CHECKING:
@@ -99,11 +101,7 @@ def _transient_plain(theta, duty, voltage, grid: _Grid) -> jax.Array:
     h = grid.sample_period / grid.n_sub
 
     def rk4(y, _):
-        k1 = f(y)
-        k2 = f(y + 0.5 * h * k1)
-        k3 = f(y + 0.5 * h * k2)
-        k4 = f(y + h * k3)
-        return y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4), None
+        return rk4_step(f, y, h), None
 
     def period(y, _):
         # Not unrolled: unrolling the n_sub steps makes the fit's gradient slower both to
@@ -278,13 +276,7 @@ def spin_up_tests(
         t = frame["time_s"].to_numpy(dtype=float)
         if len(t) < 2:
             raise InputError(f"{name}: a spin-up test needs at least two samples")
-        if t[0] != 0.0:
-            raise InputError(f"{name}: time_s must start at 0 (the duty step), got {t[0]:g}")
-        steps = np.diff(t)
-        dt = float(steps.mean())
-        bad = np.flatnonzero(np.abs(steps - dt) > 1e-6 * dt)
-        if bad.size:
-            raise InputError(f"{name}: row {bad[0] + 2}: time_s is not uniformly sampled")
+        dt = uniform_step(t, name, "the duty step")
         if period is None:
             period = dt
         elif abs(dt - period) > 1e-6 * period:

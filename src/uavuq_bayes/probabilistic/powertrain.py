@@ -40,6 +40,7 @@ import numpy as np
 import numpyro
 import numpyro.distributions as dist
 
+from uavuq_bayes.datasets import uniform_step
 from uavuq_bayes.errors import InputError
 from uavuq_bayes.physics import powertrain as pt
 from uavuq_bayes.physics import stand_blocks as sb
@@ -100,14 +101,7 @@ def stand_tests(
         raise InputError("no stand tests given")
     tests, observed = [], {k: [] for k in OBSERVED}
     for frame, name in zip(frames, names, strict=True):
-        t = frame["time_s"].to_numpy(dtype=float)
-        if t[0] != 0.0:
-            raise InputError(f"{name}: time_s must start at 0 (the stand at rest), got {t[0]:g}")
-        steps = np.diff(t)
-        dt = float(steps.mean())
-        bad = np.flatnonzero(np.abs(steps - dt) > 1e-6 * dt)
-        if bad.size:
-            raise InputError(f"{name}: row {bad[0] + 2}: time_s is not uniformly sampled")
+        dt = uniform_step(frame["time_s"].to_numpy(dtype=float), name, "the stand at rest")
         design = sb.blocks(frame["throttle"].to_numpy(dtype=float), dt, block)
         fitted = np.ones(design.count.shape, dtype=bool)
         fitted[np.asarray(design.seg_first_block)] = False
