@@ -47,9 +47,9 @@ def test_solver_numerical_error_on_eod_and_voltage_is_below_a_millisecond_and_mi
 def test_batched_eod_times_equal_one_at_a_time():
     q = jnp.array([7000.0, 7600.0, 8200.0])
     batch = solve.eod_times(DEFAULT, LOAD, {"q_mobile": q})
-    single = [
-        float(solve.eod_time(dataclasses.replace(DEFAULT, q_mobile=float(v)), LOAD)) for v in q
-    ]
+    # Each value as a 0-d array: a Python float is static to the solver's jit, a compilation
+    # per value.
+    single = [float(solve.eod_time(dataclasses.replace(DEFAULT, q_mobile=v), LOAD)) for v in q]
     np.testing.assert_allclose(np.asarray(batch), single, rtol=1e-10)
     assert np.all(np.diff(np.asarray(batch)) > 0)
 
