@@ -26,14 +26,26 @@ CORNERS = (
     dataclasses.replace(NOMINAL, B=0.4e-4, J=2.0e-5, R_s=0.094, L_M=9.6e-5, k_e=0.0250),
 )
 HORIZON = 0.12  # s: the RK4 transient (60 ms) and 60 ms of the linearised tail
+N_WINDOWS = round(HORIZON / 1e-3) + 1
+
+
+@jax.jit
+def spin_up_window_means(motor, duty, voltage):
+    """The model's window means at each (duty, voltage); the motor's parameters are traced
+    arguments, so every motor shares one compilation."""
+    return jax.vmap(
+        lambda d, v: pm.spin_up_means(motor, d, v, n_samples=N_WINDOWS, sample_period=1e-3)
+    )(duty, voltage)
 
 
 def window_means_by_diffrax(motor, duty, voltage, n):
     """Reference: the powertrain's own "dq" mode through diffrax at rtol 1e-10."""
-    params = pt.PowertrainParams(motor=motor)
+    # Parameters, duty and voltage as arrays: Python floats would be static to diffrax's jit,
+    # one compilation per motor and operating point.
+    params = jax.tree.map(jnp.asarray, pt.PowertrainParams(motor=motor))
     out = pt.simulate_powertrain(
-        params, duty, (n - 1) * 1e-3, dt_save=1e-3, mode="dq", supply_voltage=voltage,
-        rtol=1e-10, atol=1e-10,
+        params, jnp.asarray(duty), (n - 1) * 1e-3, dt_save=1e-3, mode="dq",
+        supply_voltage=jnp.asarray(voltage), rtol=1e-10, atol=1e-10,
     )  # fmt: skip
     y = np.asarray(out["state"])
     speed = np.diff(y[:, mot.THETA_E], prepend=0.0) / (motor.pole_pairs * 1e-3)
@@ -42,11 +54,11 @@ def window_means_by_diffrax(motor, duty, voltage, n):
 
 @pytest.mark.parametrize("motor", (NOMINAL, *CORNERS), ids=("nominal", "corner+", "corner-"))
 def test_spin_up_means_match_diffrax_dq_within_6_mrad_s_and_6_ma(motor):
-    n = round(HORIZON / 1e-3) + 1
-    means = jax.jit(
-        jax.vmap(lambda d, v: pm.spin_up_means(motor, d, v, n_samples=n, sample_period=1e-3))
+    n = N_WINDOWS
+    speed, current = (
+        np.asarray(a)
+        for a in spin_up_window_means(motor, jnp.array([0.3, 1.0]), jnp.array([11.1, 14.8]))
     )
-    speed, current = (np.asarray(a) for a in means(jnp.array([0.3, 1.0]), jnp.array([11.1, 14.8])))
     for k, (duty, volt) in enumerate([(0.3, 11.1), (1.0, 14.8)]):
         ref_speed, ref_current = window_means_by_diffrax(motor, duty, volt, n)
         # sigma_omega = 0.5 rad/s, sigma_current = 0.05 A in the shipped data.
