@@ -265,9 +265,11 @@ def _run(params, plan, src, t_pred, t_max, save_ts, k_end, noise_dt, rtol, progr
                 lambda a, pad=size - m: jnp.concatenate([a, jnp.repeat(a[-1:], pad, 0)]), part
             )
         batch, _ = parallel.shard_rows(part)
+        # k_end as an array: a Python int would be static under filter_jit, one compilation
+        # per prediction time (the mission's end falls on another point of each fan's grid).
         out = _simulate(
-            params, plan, *batch, jnp.asarray(t_pred), jnp.asarray(t_max), save_ts, k_end,
-            noise_dt, rtol,
+            params, plan, *batch, jnp.asarray(t_pred), jnp.asarray(t_max), save_ts,
+            jnp.asarray(k_end), noise_dt, rtol,
         )  # fmt: skip
         parts.append([np.asarray(a)[:m] for a in out])
         if progress is not None:
