@@ -254,8 +254,9 @@ def test_the_same_seed_gives_the_same_draws_and_noise(posteriors):
 
 def test_simulate_returns_each_run_in_its_place_whatever_the_grouping(posteriors):
     """simulate() regroups runs into homogeneous chunks (healthy / faulted / tolerance) and
-    pads each group: every run must still come back in its own row, equal to its solo run."""
-    campaign = tiny(chunk_size=2)
+    pads each group: every run must still come back in its own row, equal to its solo run.
+    The tiny campaign's chunks (16 runs): the program the assessment fixture compiled."""
+    campaign = tiny()
     model = dg.read_posteriors([posteriors["battery"], posteriors["motor"]])
     runs = [faults.make_fault("switch_open", 0.3, 2.5), faults.healthy(),
             faults.make_fault("battery_resistance", 0.5, 2.5), faults.healthy(), faults.healthy()]  # fmt: skip
