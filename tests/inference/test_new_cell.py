@@ -133,3 +133,22 @@ def test_the_surface_charge_is_the_exact_lag_of_the_1hz_current():
     reference, _ = pb.prepare([frame], fixed, ["pulses"], block=nc.BLOCK, charge_fraction=np.inf,
                               process_noise=False)  # fmt: skip
     np.testing.assert_allclose(np.asarray(fast), np.asarray(reference.dq_s_p[0]), atol=1e-9)
+
+
+def test_a_workflow_fit_step_takes_ocv_as_the_cli_does(tmp_path):
+    from uavuq_bayes import workflow
+
+    data = ", ".join(str(p) for p in bench_files("cc_1c", "pulses"))
+    wf = tmp_path / "wf.yaml"
+    wf.write_text(
+        f"name: x\nsteps: [{{step: fit, component: battery, data: [{data}], ocv: true}}]\n"
+    )
+    # ocv reaches the fit: without a low-rate test among the data that is refused, as
+    # `uavuq fit battery --ocv` refuses it, and no posterior is written.
+    with pytest.raises(InputError, match="no low-rate \\(OCV\\) test among the data"):
+        workflow.run_workflow(wf, tmp_path / "run")
+    assert not list((tmp_path / "run").glob("*_posterior.nc"))
+    wf.write_text(f"name: x\nsteps: [{{step: fit, component: motor, data: [{data}], ocv: true}}]\n")
+    with pytest.raises(InputError, match=r"steps\[0\].*ocv applies to the battery only"):
+        workflow.run_workflow(wf, tmp_path / "run2")
+    assert not (tmp_path / "run2").exists()

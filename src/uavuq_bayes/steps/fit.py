@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from uavuq_bayes.settings import InputFile
 from uavuq_bayes.workflow import StepContext, StepKind, StepSettings
@@ -13,7 +13,9 @@ from uavuq_bayes.workflow import StepContext, StepKind, StepSettings
 
 class FitSettings(StepSettings):
     """``component`` calibrated to the ``data`` files; ``params``: a parameter file of the
-    component whose values the fit holds fixed."""
+    component whose values the fit holds fixed; ``ocv``: the battery's open-circuit voltage
+    calibrated too (a new cell: a low-rate test among ``data`` is then required), as
+    ``uavuq fit battery --ocv``."""
 
     component: Literal["battery", "motor"]
     data: list[InputFile] = Field(min_length=1)
@@ -21,6 +23,13 @@ class FitSettings(StepSettings):
     chains: int = Field(4, ge=1)
     warmup: int = Field(1000, ge=1)
     draws: int = Field(1000, ge=1)
+    ocv: bool = False
+
+    @model_validator(mode="after")
+    def _ocv_of_a_battery(self) -> FitSettings:
+        if self.ocv and self.component != "battery":
+            raise ValueError("ocv applies to the battery only")
+        return self
 
 
 def run(ctx: StepContext, settings: FitSettings) -> dict:
@@ -42,6 +51,7 @@ def run(ctx: StepContext, settings: FitSettings) -> dict:
         draws=settings.draws,
         seed=ctx.seed % 2**31,
         force=ctx.force,
+        ocv=settings.ocv,
         **optional,
     )
     ctx.outputs.append(name)
