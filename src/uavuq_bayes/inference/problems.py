@@ -144,10 +144,16 @@ BATTERY_SAMPLER = nuts.Sampler(
 )
 
 
-def _padded(columns: Sequence[np.ndarray]) -> np.ndarray:
-    out = np.full((len(columns), max(c.size for c in columns)), np.nan)
-    for k, c in enumerate(columns):
-        out[k, : c.size] = c
+def sample_series(frames: Sequence, columns: Sequence[str]) -> dict[str, tuple]:
+    """Columns of ``frames`` as ``constant_data`` over ``(experiment, sample)``, each row
+    NaN-padded to the longest file: the inputs a saved posterior's model is run on again."""
+    out = {}
+    for name in columns:
+        series = [f[name].to_numpy(float) for f in frames]
+        padded = np.full((len(series), max(c.size for c in series)), np.nan)
+        for k, c in enumerate(series):
+            padded[k, : c.size] = c
+        out[name] = (("experiment", "sample"), padded)
     return out
 
 
@@ -183,16 +189,7 @@ def battery(
     labels = nuts.Labels(
         points={"voltage_v": blocks},
         coords={"experiment": names},
-        constant_data={
-            "time_s": (
-                ("experiment", "sample"),
-                _padded([f["time_s"].to_numpy(float) for f in frames]),
-            ),
-            "current_a": (
-                ("experiment", "sample"),
-                _padded([f["current_a"].to_numpy(float) for f in frames]),
-            ),
-        },  # fmt: skip
+        constant_data=sample_series(frames, ("time_s", "current_a")),
     )
     attrs = {
         "fixed_parameters": params_json(fixed),
@@ -341,16 +338,7 @@ def powertrain(
     labels = nuts.Labels(
         points=dict.fromkeys(ppt.OBSERVED, blocks),
         coords={"experiment": names},
-        constant_data={
-            "time_s": (
-                ("experiment", "sample"),
-                _padded([f["time_s"].to_numpy(float) for f in frames]),
-            ),
-            "throttle": (
-                ("experiment", "sample"),
-                _padded([f["throttle"].to_numpy(float) for f in frames]),
-            ),
-        },  # fmt: skip
+        constant_data=sample_series(frames, ("time_s", "throttle")),
     )
     attrs = {
         "calibrated": list(ppt.CALIBRATED),
