@@ -12,6 +12,14 @@ Generative story, top to bottom in :func:`new_cell_model`:
    low-rate test's charge), the state of charge ``soc_0`` each test starts from, ``R_o``, the
    bulk-surface diffusion time ``t_diffusion`` and the overpotential lags ``t_sp``, ``t_sn``.
    Everything else stays fixed (:class:`Priors` says where each prior is centred).
+   ``t_sp`` is integrated out, not sampled: at bench currents the positive overpotential it
+   delays is about a millivolt (the Butler-Volmer constants are fixed), and on 30 s blocks
+   the tests tell only that its lag is not near a block's length: the likelihood is flat
+   below a few seconds and above a few hundred, a few nats lower between. Sampled, that makes
+   two wings either side of the prior's centre that NUTS crosses rarely. Its log-normal prior
+   is taken as :data:`T_SP_NODES` Gauss-Hermite nodes (:func:`lag_nodes`), the likelihood
+   summed over them exactly (:class:`OverLag`), and ``t_sp`` drawn given the rest from its
+   conditional weights (the deterministic image of a standard-normal score ``t_sp_z``).
 3. The noise-free block-mean voltage of every test (the block grid of
    :mod:`uavuq_bayes.probabilistic.battery`; the surface charge computed here from the 1 Hz
    current for the calibrated ``t_diffusion``, exactly for a held current).
@@ -19,7 +27,8 @@ Generative story, top to bottom in :func:`new_cell_model`:
    ``sigma_d`` and correlation time ``ell_d``, one path per test, plus sensor noise
    ``sigma_v`` (``sigma_v^2 / n`` on a block mean of ``n`` samples): the observed block means
    are :class:`Discrepancy`, whose density is the scalar Kalman filter's marginal likelihood,
-   one term per block (pointwise for LOO). A Daigle–Kulkarni cell is not a real cell: the
+   one term per block (pointwise for LOO); its standardised innovations
+   (:func:`standardised_innovations`) are the predictive check that can fail. A Daigle–Kulkarni cell is not a real cell: the
    discrepancy's size is inferred so that the residual structure the physics cannot explain
    widens the posterior instead of being read as information.
 
@@ -45,16 +54,19 @@ from uavuq_bayes.physics import battery as bat
 from uavuq_bayes.probabilistic import battery as pb
 from uavuq_bayes.probabilistic import recurrences
 from uavuq_bayes.probabilistic.sites import sample
+from uavuq_bayes.uncertainty import taxonomy
 
 CALIBRATED = ("q_mobile", "R_o", "t_diffusion", "t_sp", "t_sn")
 NOISE = ("sigma_v", "sigma_d", "ell_d")
 OCV = ("U_0p", "A_p")  # deterministic images of ``ocv_z``
 PARAMETER_NAMES = CALIBRATED + NOISE
-VAR_NAMES = (*PARAMETER_NAMES, "ocv_z", "soc_0")  # what the diagnostics gate checks
+VAR_NAMES = (*PARAMETER_NAMES, "t_sp_z", "ocv_z", "soc_0")  # what the diagnostics gate checks
 BLOCK = 30  # samples per block (30 s at 1 Hz)
 SOC_SD = 0.01  # prior sd of each test's initial state of charge about 1 (rested, full)
 Q_MOBILE_SD = 0.02  # log-normal sigma of q_mobile about the low-rate test's charge
 R_O_SD = 1.0  # log-normal sigma of R_o about the datasheet value scaled to the capacity
+T_SP_NODES = 7  # Gauss-Hermite nodes of t_sp's prior that its lag is integrated out over
+T_SP_CATEGORY = taxonomy.get("t_sp").category.value
 
 
 class CellData(eqx.Module):
@@ -135,10 +147,11 @@ def block_voltage(params: bat.BatteryParams, data: CellData, soc_0: jax.Array) -
     return mean
 
 
-def _ou_filter(y, mean, var_e, dt, real, sigma_d, ell_d):
-    """Kalman filter of one test's block means ``y = mean + delta + e``: ``log p(y_b | y_<b)``;
-    ``delta`` stationary OU, ``a = exp(-dt / ell_d)`` from one block to the next. Its
-    variances and then its means are prefixes of composable maps
+def _ou_innovations(y, mean, var_e, dt, sigma_d, ell_d):
+    """Kalman filter of one test's block means ``y = mean + delta + e``: the one-step-ahead
+    innovations ``v_b = y_b - E[y_b | y_<b]`` and their variances ``s_b``; ``delta``
+    stationary OU, ``a = exp(-dt / ell_d)`` from one block to the next. Its variances and then
+    its means are prefixes of composable maps
     (:mod:`~uavuq_bayes.probabilistic.recurrences`), not a sequential loop."""
     a = jnp.exp(-dt / ell_d)
     q = sigma_d**2 * -jnp.expm1(-2.0 * dt / ell_d)
@@ -150,17 +163,43 @@ def _ou_filter(y, mean, var_e, dt, real, sigma_d, ell_d):
     r = y - mean
     m = recurrences.affine(a * (1.0 - gain), gain * r)  # filtered means
     v = r - a * jnp.concatenate([jnp.zeros((1,), y.dtype), m[:-1]])
+    return v, s
+
+
+def _ou_filter(y, mean, var_e, dt, real, sigma_d, ell_d):
+    """``log p(y_b | y_<b)`` of one test's block means (:func:`_ou_innovations`)."""
+    v, s = _ou_innovations(y, mean, var_e, dt, sigma_d, ell_d)
     ll = -0.5 * (jnp.log(2.0 * jnp.pi * s) + v * v / s)
     return jnp.where(real, ll, 0.0)
 
 
+def _grid(d: pb.BatteryData, value):
+    return jnp.zeros(d.shape, value.dtype).at[d.index[0], d.index[1]].set(value)
+
+
 @jax.jit
 def _log_prob(loc, sigma_v, sigma_d, ell_d, d: pb.BatteryData, value):
-    grid = jnp.zeros(d.shape, value.dtype).at[d.index[0], d.index[1]].set(value)
     ll = jax.vmap(lambda *a: _ou_filter(*a, sigma_d, ell_d))(
-        grid, loc, sigma_v**2 / d.count, d.dt, d.mask
+        _grid(d, value), loc, sigma_v**2 / d.count, d.dt, d.mask
     )
     return ll[d.index[0], d.index[1]]
+
+
+@jax.jit
+def standardised_innovations(loc, sigma_v, sigma_d, ell_d, d: pb.BatteryData, value):
+    """``(y_b - E[y_b | y_<b]) / sd[y_b | y_<b]`` of every real block (the flat order of
+    ``value``): independent ``N(0, 1)`` where the model made the data."""
+    v, s = jax.vmap(lambda *a: _ou_innovations(*a, sigma_d, ell_d))(
+        _grid(d, value), loc, sigma_v**2 / d.count, d.dt
+    )
+    return (v / jnp.sqrt(s))[d.index[0], d.index[1]]
+
+
+def _mixture(log_w, ll):
+    """Per-block terms of ``log sum_k w_k prod_b p_k(y_b | y_<b)`` over the flat blocks:
+    ``log p(y_<=b) - log p(y_<b)`` of the mixture, which sum to its whole log-likelihood."""
+    joint = jax.nn.logsumexp(log_w[:, None] + jnp.cumsum(ll, axis=-1), axis=0)
+    return jnp.diff(joint, prepend=0.0)
 
 
 def ou_from_scores(z: jax.Array, dt: jax.Array, sigma_d, ell_d) -> jax.Array:
@@ -217,6 +256,53 @@ class Discrepancy(dist.Distribution):
         return out.reshape(tuple(sample_shape) + self.batch_shape)
 
 
+class OverLag(dist.Distribution):
+    """Block-mean voltages with ``t_sp`` integrated out over its quadrature nodes
+    (:func:`lag_nodes`): the :class:`Discrepancy` of each node's ``mean`` (``(K, E, M)``)
+    mixed with prior weights ``exp(log_w)``. ``log_prob`` gives each block's ``log p(y_b |
+    y_<b)`` of the mixture (summing to its log-likelihood); a sample is the component
+    ``node``'s, the node of the drawn ``t_sp``."""
+
+    arg_constraints = {}
+    support = dist.constraints.real
+
+    def __init__(self, mean, log_w, node, sigma_v, sigma_d, ell_d, data: pb.BatteryData):
+        self.loc, self.log_w, self.node, self.data = mean, log_w, node, data
+        self.sigma_v, self.sigma_d, self.ell_d = sigma_v, sigma_d, ell_d
+        super().__init__(batch_shape=(data.index.shape[1],), event_shape=())
+
+    def component(self, k) -> Discrepancy:
+        return Discrepancy(self.loc[k], self.sigma_v, self.sigma_d, self.ell_d, self.data)
+
+    def node_log_likelihood(self, value) -> jax.Array:
+        """``log p(y | t_sp = node k)`` of every node, ``(K,)``."""
+        return jnp.sum(self._per_node(value), axis=-1)
+
+    def _per_node(self, value):
+        return jax.vmap(lambda m: _log_prob(m, self.sigma_v, self.sigma_d, self.ell_d,
+                                            self.data, value))(self.loc)  # fmt: skip
+
+    def log_prob(self, value):
+        return _mixture(self.log_w, self._per_node(value))
+
+    def sample(self, key, sample_shape=()):
+        return self.component(self.node).sample(key, sample_shape)
+
+
+def lag_nodes(k: int = T_SP_NODES) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Hermite nodes (s) and log weights of ``t_sp``'s log-normal prior (the
+    registry's), ``k`` of each: the discrete prior the likelihood is marginalised over."""
+    prior = taxonomy.get("t_sp").prior()
+    x, w = np.polynomial.hermite.hermgauss(k)
+    return np.exp(prior.loc + math.sqrt(2.0) * prior.scale * x), np.log(w / math.sqrt(math.pi))
+
+
+def _pick(log_w: jax.Array, z: jax.Array) -> jax.Array:
+    """The node of cumulative weight ``Phi(z)`` under ``softmax(log_w)``: the inverse CDF."""
+    cdf = jnp.cumsum(jax.nn.softmax(log_w))
+    return jnp.minimum(jnp.sum(cdf < jax.scipy.stats.norm.cdf(z)), log_w.shape[0] - 1)
+
+
 @dataclasses.dataclass(frozen=True)
 class Priors:
     """The dynamic stage's priors: ``N(ocv_mean, ocv_root ocv_root')`` of ``(U_0p, A_p / F)``
@@ -254,15 +340,26 @@ def new_cell_model(data: CellData, priors: Priors, fixed: bat.BatteryParams, vol
     a_p = numpyro.deterministic("A_p", bat.FARADAY * theta[1:])
     q_mobile = sample("q_mobile", dist.LogNormal(math.log(priors.q_mobile), Q_MOBILE_SD))
     r_o = sample("R_o", dist.LogNormal(math.log(priors.R_o), R_O_SD))
-    t_diffusion, t_sp, t_sn = (sample(n) for n in ("t_diffusion", "t_sp", "t_sn"))
+    t_diffusion, t_sn = sample("t_diffusion"), sample("t_sn")
     experiments = data.blocks.shape[0]
     soc_0 = sample("soc_0", dist.Normal(1.0, SOC_SD).expand([experiments]).to_event(1))
     sigma_v, sigma_d, ell_d = (sample(n) for n in NOISE)
     params = dataclasses.replace(
-        fixed, q_mobile=q_mobile, R_o=r_o, t_diffusion=t_diffusion, t_sp=t_sp, t_sn=t_sn,
-        U_0p=u_0p, A_p=a_p,
-    )  # fmt: skip
-    mean = block_voltage(params, data, soc_0)
-    numpyro.sample(
-        "voltage_v", Discrepancy(mean, sigma_v, sigma_d, ell_d, data.blocks), obs=voltage_v
+        fixed, q_mobile=q_mobile, R_o=r_o, t_diffusion=t_diffusion, t_sn=t_sn, U_0p=u_0p, A_p=a_p
     )
+    nodes, log_w = (jnp.asarray(a) for a in lag_nodes())
+    mean = jax.vmap(lambda t: block_voltage(dataclasses.replace(params, t_sp=t), data, soc_0))(
+        nodes
+    )
+    # t_sp given everything else: its node by the inverse CDF of the conditional weights at
+    # the score t_sp_z (a standard normal independent of the data, so its draws mix freely);
+    # in the predictive (no data) the prior's weights, or the posterior draw's node.
+    score = numpyro.sample("t_sp_z", dist.Normal(0.0, 1.0), infer={"uncertainty": T_SP_CATEGORY})
+    weights = OverLag(mean, log_w, 0, sigma_v, sigma_d, ell_d, data.blocks)
+    log_post = log_w if voltage_v is None else log_w + weights.node_log_likelihood(voltage_v)
+    t_sp = numpyro.deterministic("t_sp", nodes[_pick(log_post, score)])
+    node = jnp.argmin(jnp.abs(jnp.log(nodes / t_sp)))
+    numpyro.sample(
+        "voltage_v", OverLag(mean, log_w, node, sigma_v, sigma_d, ell_d, data.blocks),
+        obs=voltage_v,
+    )  # fmt: skip
