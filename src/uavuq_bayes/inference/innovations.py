@@ -118,13 +118,18 @@ def innovations(idata, draws: int = 100) -> xr.DataArray:
                                "of the block mean, one step ahead"})  # fmt: skip
 
 
+def autocorrelation(z: np.ndarray, lags: int) -> np.ndarray:
+    """Sample autocorrelations at lags ``1..lags`` of every row of ``z`` (``(S, n)``)."""
+    centred = z - z.mean(axis=-1, keepdims=True)
+    denominator = np.sum(centred**2, axis=-1)
+    return np.stack([np.sum(centred[:, k:] * centred[:, :-k], axis=-1) / denominator
+                     for k in range(1, lags + 1)], axis=-1)  # fmt: skip
+
+
 def _statistics(z: np.ndarray, lags: int) -> dict[str, np.ndarray]:
     """Each statistic of every row of ``z`` (``(S, n)``), ``(S,)`` each."""
     n = z.shape[-1]
-    centred = z - z.mean(axis=-1, keepdims=True)
-    denominator = np.sum(centred**2, axis=-1)
-    r = np.stack([np.sum(centred[:, k:] * centred[:, :-k], axis=-1) / denominator
-                  for k in range(1, lags + 1)], axis=-1)  # fmt: skip
+    r = autocorrelation(z, lags)
     q = n * (n + 2) * np.sum(r**2 / (n - np.arange(1, lags + 1)), axis=-1)
     return {"mean": z.mean(axis=-1), "variance": z.var(axis=-1),
             "lag-1 autocorrelation": r[:, 0], "Ljung-Box Q": q}  # fmt: skip
@@ -133,11 +138,12 @@ def _statistics(z: np.ndarray, lags: int) -> dict[str, np.ndarray]:
 @dataclasses.dataclass(frozen=True)
 class InnovationCheck:
     """Per test (rows): its blocks, each statistic's median over the draws with its 5-95 %
-    range, its bound (:class:`WhiteNoise`) and whether the median keeps it; ``passed``: every
-    test keeps every bound."""
+    range, its bound (of ``bounds``) and whether the median keeps it; ``passed``: every test
+    keeps every bound."""
 
     table: pd.DataFrame
     passed: bool
+    bounds: WhiteNoise
 
 
 def check(z: xr.DataArray, bounds: WhiteNoise = WhiteNoise()) -> InnovationCheck:
@@ -162,4 +168,5 @@ def check(z: xr.DataArray, bounds: WhiteNoise = WhiteNoise()) -> InnovationCheck
                     f"{name} ok": bool(abs(distance) <= limit[name])}  # fmt: skip
         rows.append(row)
     table = pd.DataFrame(rows).set_index("experiment")
-    return InnovationCheck(table, bool(table[[f"{s} ok" for s in STATISTICS]].all(axis=None)))
+    passed = bool(table[[f"{s} ok" for s in STATISTICS]].all(axis=None))
+    return InnovationCheck(table, passed, bounds)
