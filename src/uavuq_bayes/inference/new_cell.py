@@ -29,7 +29,7 @@ import numpy as np
 
 from uavuq_bayes import datasets, physical
 from uavuq_bayes.errors import InputError
-from uavuq_bayes.inference import nuts, problems
+from uavuq_bayes.inference import nuts
 from uavuq_bayes.physics import battery as bat
 from uavuq_bayes.probabilistic import new_cell as nc
 from uavuq_bayes.probabilistic import ocv
@@ -163,7 +163,7 @@ def problem(paths: Sequence[Path], frames: Sequence, low: int, fixed: dict, para
         dims={"soc_0": ["experiment"], "ocv_z": ["ocv_coefficient"], "A_p": ["rk_term"]},
         coords={"experiment": names, "ocv_coefficient": np.arange(k),
                 "rk_term": np.arange(k - 1)},
-        constant_data=problems.sample_series([frames[j] for j in dynamic],
+        constant_data=nuts.sample_series([frames[j] for j in dynamic],
                                              ("time_s", "current_a")),
     )  # fmt: skip
     attrs = {

@@ -120,6 +120,19 @@ class Labels:
     constant_data: Mapping[str, tuple] = field(default_factory=dict)
 
 
+def sample_series(frames: Sequence, columns: Sequence[str]) -> dict[str, tuple]:
+    """Columns of ``frames`` as ``constant_data`` over ``(experiment, sample)``, each row
+    NaN-padded to the longest file: the inputs a saved posterior's model is run on again."""
+    out = {}
+    for name in columns:
+        series = [f[name].to_numpy(float) for f in frames]
+        padded = np.full((len(series), max(c.size for c in series)), np.nan)
+        for k, c in enumerate(series):
+            padded[k, : c.size] = c
+        out[name] = (("experiment", "sample"), padded)
+    return out
+
+
 # --- start ---------------------------------------------------------------------------------
 
 

@@ -144,19 +144,6 @@ BATTERY_SAMPLER = nuts.Sampler(
 )
 
 
-def sample_series(frames: Sequence, columns: Sequence[str]) -> dict[str, tuple]:
-    """Columns of ``frames`` as ``constant_data`` over ``(experiment, sample)``, each row
-    NaN-padded to the longest file: the inputs a saved posterior's model is run on again."""
-    out = {}
-    for name in columns:
-        series = [f[name].to_numpy(float) for f in frames]
-        padded = np.full((len(series), max(c.size for c in series)), np.nan)
-        for k, c in enumerate(series):
-            padded[k, : c.size] = c
-        out[name] = (("experiment", "sample"), padded)
-    return out
-
-
 def battery(
     paths: Sequence[Path], params: str | Path | None = None, *, ocv: bool = False
 ) -> CalibrationProblem:
@@ -189,7 +176,7 @@ def battery(
     labels = nuts.Labels(
         points={"voltage_v": blocks},
         coords={"experiment": names},
-        constant_data=sample_series(frames, ("time_s", "current_a")),
+        constant_data=nuts.sample_series(frames, ("time_s", "current_a")),
     )
     attrs = {
         "fixed_parameters": params_json(fixed),
@@ -338,7 +325,7 @@ def powertrain(
     labels = nuts.Labels(
         points=dict.fromkeys(ppt.OBSERVED, blocks),
         coords={"experiment": names},
-        constant_data=sample_series(frames, ("time_s", "throttle")),
+        constant_data=nuts.sample_series(frames, ("time_s", "throttle")),
     )
     attrs = {
         "calibrated": list(ppt.CALIBRATED),
