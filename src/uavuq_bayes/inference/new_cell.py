@@ -163,6 +163,8 @@ def problem(paths: Sequence[Path], frames: Sequence, low: int, fixed: dict, para
         dims={"soc_0": ["experiment"], "ocv_z": ["ocv_coefficient"], "A_p": ["rk_term"]},
         coords={"experiment": names, "ocv_coefficient": np.arange(k),
                 "rk_term": np.arange(k - 1)},
+        constant_data=nuts.sample_series([frames[j] for j in dynamic],
+                                             ("time_s", "current_a")),
     )  # fmt: skip
     attrs = {
         "model": "new cell",

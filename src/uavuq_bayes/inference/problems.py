@@ -144,13 +144,6 @@ BATTERY_SAMPLER = nuts.Sampler(
 )
 
 
-def _padded(columns: Sequence[np.ndarray]) -> np.ndarray:
-    out = np.full((len(columns), max(c.size for c in columns)), np.nan)
-    for k, c in enumerate(columns):
-        out[k, : c.size] = c
-    return out
-
-
 def battery(
     paths: Sequence[Path], params: str | Path | None = None, *, ocv: bool = False
 ) -> CalibrationProblem:
@@ -183,16 +176,7 @@ def battery(
     labels = nuts.Labels(
         points={"voltage_v": blocks},
         coords={"experiment": names},
-        constant_data={
-            "time_s": (
-                ("experiment", "sample"),
-                _padded([f["time_s"].to_numpy(float) for f in frames]),
-            ),
-            "current_a": (
-                ("experiment", "sample"),
-                _padded([f["current_a"].to_numpy(float) for f in frames]),
-            ),
-        },  # fmt: skip
+        constant_data=nuts.sample_series(frames, ("time_s", "current_a")),
     )
     attrs = {
         "fixed_parameters": params_json(fixed),
@@ -341,16 +325,7 @@ def powertrain(
     labels = nuts.Labels(
         points=dict.fromkeys(ppt.OBSERVED, blocks),
         coords={"experiment": names},
-        constant_data={
-            "time_s": (
-                ("experiment", "sample"),
-                _padded([f["time_s"].to_numpy(float) for f in frames]),
-            ),
-            "throttle": (
-                ("experiment", "sample"),
-                _padded([f["throttle"].to_numpy(float) for f in frames]),
-            ),
-        },  # fmt: skip
+        constant_data=nuts.sample_series(frames, ("time_s", "throttle")),
     )
     attrs = {
         "calibrated": list(ppt.CALIBRATED),
