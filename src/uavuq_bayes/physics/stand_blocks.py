@@ -6,33 +6,38 @@ thousand RK4 steps: too many for a likelihood that NUTS evaluates tens of thousa
 Here the same quasi-static equations (motor currents at their rotor-frame steady state) are
 split by time scale, the singular-perturbation form of that model:
 
-* **outer, slow**: the cell's states with the rotor at its steady speed ``w*(V, u)`` for the
-  present bus voltage and throttle (:func:`steady_speed`, Newton on the torque balance), the
-  bus current ``i*(V, u)`` algebraic; one block of constant throttle per step (up to
-  ``block`` samples in the spin-up window after a change, up to ``HOLD_S`` after it), the
-  current over the block by Heun's predictor-corrector with ``w*`` and ``i*`` linear in the bus
-  voltage across the block (one Newton solve per block), and the cell over each half block by
-  :func:`_cell_step`: its linear charge exchange exact, its lags exact toward their targets at
-  the half's start. The voltage at the block's middle gives the quadratic through start,
-  middle and end;
+* **outer, slow**: the cell's states with the rotor following its steady speed ``w*(V, u)``
+  for the present bus voltage and throttle (:func:`steady_speed`, Newton on the torque
+  balance), less its first-order lag behind a sagging bus (:func:`_following`), the bus
+  current algebraic; one block of constant throttle per element (up to ``block`` samples in
+  the spin-up window after a change, up to ``HOLD_S`` after it), the pack current held over
+  each block. The block currents are a fixed point: a sweep (:func:`_sweep`) takes them to
+  the cell over every block at once (with the lags' targets known, each state component is a
+  scalar affine recurrence: the charges' linear surface-bulk exchange exact, every lag exact
+  toward its target at the block's start) and back to the steady currents at the blocks'
+  mean voltages. Sweeping, not stepping block by block, keeps the nonlinear work (the
+  Newton solves, the open-circuit voltage, the overpotentials) vectorised over the blocks
+  and out of the sequential loop, which is only multiply-adds;
 * **inner, fast**: after each throttle change the rotor's spin-up from the old steady speed to
   the new one on the bus voltage at the change (held: the cell's fastest lag, the Ohmic drop's
   ``t_o``, is some 60 times the mechanical time constant), by RK4 over the first ``window``
   samples, every change at once (``vmap``). What the spin-up adds to the steady speed, thrust
   and current (its period means less the steady values) is added to the outer solution; its
-  extra charge enters the cell through the blocks' currents (a second outer pass).
+  extra charge enters the cell through the blocks' currents.
 
 Accuracy against :func:`~uavuq_bayes.physics.quasistatic.simulate_stand` at fine steps:
 benchmarks/RESULTS.md ("Joint powertrain fit").
 
 Block means: ``speed_rad_s``, ``current_a``, ``thrust_n`` are means of the sample-period means
 over each block's samples; ``voltage_v`` the mean of the instantaneous pack voltages at the
-block's sample times, linear in time between the block's ends.
+block's sample times: the equilibrium part quadratic through the block's start, middle and
+end, the lagged overpotentials exact toward their held targets.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import equinox as eqx
 import jax
@@ -49,6 +54,9 @@ NEWTON_ITERATIONS = 3  # from the root without the inductance: converged to 1e-6
 WINDOW_S = 1.0  # s after a throttle change resolved by the inner solution
 INNER_MAX_STEP_S = 0.01  # s, longest RK4 step of the spin-up (mechanical time constant ~0.1 s)
 HOLD_S = 10.0  # s, longest block after the spin-up window
+SETTLED_A = 1e-9  # A, change of every block current at which the sweeps have settled
+MAX_SWEEPS = 100
+DIFFERENTIATED_SWEEPS = 6
 
 
 class Blocks(eqx.Module):
@@ -65,6 +73,7 @@ class Blocks(eqx.Module):
     count: jax.Array  # (n_blocks,) samples, float
     start: jax.Array  # (n_blocks,) int, first sample (1-based)
     segment: jax.Array  # (n_blocks,) int
+    since: jax.Array  # (n_blocks,) s, from the run's throttle change to the block's start
     weights: jax.Array  # (n_blocks, n_window): 1 / count on the block's samples in the window
     seg_throttle: jax.Array  # (n_segments,)
     seg_prev: jax.Array  # (n_segments,) throttle before the change (0 for the first: at rest)
@@ -107,6 +116,7 @@ def blocks(throttle: np.ndarray, period: float, block: int) -> Blocks:
         count=jnp.asarray(counts, dtype=float),
         start=jnp.asarray(starts),
         segment=jnp.asarray(segs),
+        since=jnp.asarray(offsets * float(period)),
         weights=jnp.asarray(weights),
         seg_throttle=jnp.asarray(u[seg_starts]),
         seg_prev=jnp.asarray(np.concatenate([[0.0], u[seg_starts[1:] - 1]])),
@@ -197,32 +207,91 @@ def _steady_speed_jvp(primals, tangents):
     return w, jnp.where(w > 0.0, -dr / dr_dw, 0.0)
 
 
-def _cell_step(params: pt.PowertrainParams, x, i_bus, h):
-    """The cell's states after ``h`` (s) at a held pack current ``i_bus`` (A): the charges'
-    linear surface-bulk exchange (A.1)-(A.3) exactly, every lag (A.8) and the temperature
-    exactly toward its target at the step's start (exponential Euler)."""
-    cell, i = params.battery, i_bus / params.n_parallel
+_LAGS = (bat.V_O, bat.V_ETA_P, bat.V_ETA_N, bat.T_B)
+
+
+class _Steps(eqx.Module):
+    """What a sweep needs that does not change between sweeps: every block's length and the
+    per-block decay of each recurrence over the whole block and over its first half."""
+
+    h: jax.Array  # (n,) s
+    a: jax.Array  # (6, n): surface-bulk deviation (two electrodes), then the four lags
+    a_half: jax.Array  # (6, n)
+    time_mean: jax.Array  # (3, n): a voltage lag's mean share of its start over the block
+    sample_mean: jax.Array  # (3, n): the same over the block's sample times
+
+
+def _steps(params: pt.PowertrainParams, d: Blocks) -> _Steps:
+    cell = params.battery
+    h = d.count * d.period
+    k = (1.0 / cell.v_s + 1.0 / cell.v_b) / cell.t_diffusion  # 1/s, surface-bulk exchange
+    rate = jnp.stack([k, k, 1.0 / cell.t_o, 1.0 / cell.t_sp, 1.0 / cell.t_sn, 1.0 / cell.tau_T])
+    a = jnp.exp(-rate[:, None] * h)
+    lag_rate, lag_a = rate[2:5, None], a[2:5]
+    r = jnp.exp(-lag_rate * d.period)  # over one sample period
+    return _Steps(
+        h, a, jnp.exp(-rate[:, None] * (0.5 * h)),
+        time_mean=-jnp.expm1(-lag_rate * h) / (lag_rate * h),
+        sample_mean=r * (1.0 - lag_a) / (d.count * -jnp.expm1(-lag_rate * d.period)),
+    )  # fmt: skip
+
+
+def _bounded(params: pt.PowertrainParams, x):
+    """``x`` with the surface charges inside ``(0, q_s_max)``: an iterate far from the
+    solution may have drawn more than the cell holds; at the solution this changes nothing."""
+    q_max = params.battery.q_s_max
+    q = jnp.clip(x[jnp.array([bat.Q_S_P, bat.Q_S_N])], 1e-6 * q_max, (1.0 - 1e-6) * q_max)
+    return x.at[bat.Q_S_P].set(q[0]).at[bat.Q_S_N].set(q[1])
+
+
+def _cell_blocks(params: pt.PowertrainParams, s: _Steps, x0, i_bus, guess):
+    """The cell's states ``(8, n)`` at every block's start, middle and end, the pack current
+    ``i_bus`` held over each block: the charges' linear surface-bulk exchange (A.1)-(A.3)
+    exactly, every lag (A.8) and the temperature exactly toward its target at the block's
+    start (exponential Euler), the targets evaluated on ``guess`` (the previous sweep's
+    states at the blocks' starts). With the targets known, every state component is a
+    scalar affine recurrence along the blocks, one short ``scan``."""
+    cell = params.battery
+    i = i_bus / params.n_parallel
     v_s, v_b = cell.v_s, cell.v_b
     k = (1.0 / v_s + 1.0 / v_b) / cell.t_diffusion
-    decay = jnp.exp(-k * h)
+    lags = jnp.array(_LAGS)
+    tau = jnp.stack([cell.t_o, cell.t_sp, cell.t_sn, cell.tau_T])[:, None]
+    target = guess[lags] + tau * bat.derivatives(cell, guess, i)[lags]  # (4, n)
+    i_s = jnp.stack([i, -i])  # into each electrode's surface (positive, negative)
+    toward = jnp.concatenate([-i_s / (v_s * k), target])  # (6, n) each recurrence's target
 
-    def electrode(q_s, q_b, i_s):  # i_s: current into the surface
-        total = q_s + q_b + i_s * h
-        dev = (q_b / v_b - q_s / v_s) * decay - i_s / (v_s * k) * (1.0 - decay)
-        q_s1 = (total / v_b - dev) / (1.0 / v_s + 1.0 / v_b)
-        return q_s1, total - q_s1
+    def deviation(x):  # bulk less surface concentration per electrode, then the lags
+        return jnp.concatenate([
+            jnp.stack([x[bat.Q_B_P] / v_b - x[bat.Q_S_P] / v_s,
+                       x[bat.Q_B_N] / v_b - x[bat.Q_S_N] / v_s]),
+            x[lags],
+        ])  # fmt: skip
 
-    q_s_p, q_b_p = electrode(x[bat.Q_S_P], x[bat.Q_B_P], i)
-    q_s_n, q_b_n = electrode(x[bat.Q_S_N], x[bat.Q_B_N], -i)
-    lags = slice(bat.V_O, bat.T_B + 1)
-    tau = jnp.stack([cell.t_o, cell.t_sp, cell.t_sn, cell.tau_T])
-    target = x[lags] + tau * bat.derivatives(cell, x, i)[lags]
-    y = target + (x[lags] - target) * jnp.exp(-h / tau)
-    return jnp.concatenate([jnp.stack([q_s_p, q_b_p, q_b_n, q_s_n]), y])
+    def block(y, ab):
+        y = ab[0] * y + ab[1]
+        return y, y
+
+    y0 = deviation(x0)
+    b = toward * (1.0 - s.a)
+    ends = jax.lax.scan(block, y0, (s.a.T, b.T), unroll=8)[1].T
+    starts = jnp.concatenate([y0[:, None], ends[:, :-1]], axis=1)
+    mids = s.a_half * starts + toward * (1.0 - s.a_half)
+    total0 = jnp.stack([x0[bat.Q_S_P] + x0[bat.Q_B_P], x0[bat.Q_S_N] + x0[bat.Q_B_N]])
+    total_end = total0[:, None] + jnp.cumsum(i_s * s.h, axis=1)
+    total_start = total_end - i_s * s.h
+
+    def state(total, y):
+        q_s = (total / v_b - y[:2]) / (1.0 / v_s + 1.0 / v_b)
+        q_b = total - q_s
+        return jnp.stack([q_s[0], q_b[0], q_b[1], q_s[1], *y[2:]])
+
+    return (state(total_start, starts), state(total_start + 0.5 * i_s * s.h, mids),
+            state(total_end, ends), target[:3])  # fmt: skip
 
 
 def _pack_voltage(params, x):
-    return params.n_series * bat.voltage(params.battery, x)
+    return params.n_series * bat.voltage(params.battery, _bounded(params, x))
 
 
 def _steady(c: Train, V, u):
@@ -230,29 +299,75 @@ def _steady(c: Train, V, u):
     return w, _bus_current(c, w, V, u)
 
 
-def _outer(params: pt.PowertrainParams, d: Blocks, extra_current, x0):
-    """Block by block: the cell under the steady current (plus ``extra_current``, the block's
-    mean spin-up excess), Heun's predictor-corrector on the current with the steady state
-    linear in the bus voltage over the block. Returns per block the pack voltage at its start,
-    middle and end, and the steady speed and current at the block's mean voltage."""
+class _Sweep(NamedTuple):
+    current: jax.Array  # (n,) A, the next sweep's block currents
+    guess: jax.Array  # (8, n) the cell's states at the blocks' starts
+    start_voltage: jax.Array  # (n,) V, pack voltage at every block's start
+    voltage: jax.Array  # (n,) V, the pack voltages' mean over the block's sample times
+    speed: jax.Array  # (n,) rad/s, mean over the block
 
-    c = train(params)
 
-    def block(carry, inp):
-        x, V0 = carry
-        u, n, extra = inp
-        h = n * d.period
-        (w0, i0), (dw, di) = jax.jvp(lambda V: _steady(c, V, u), (V0,), (jnp.ones_like(V0),))
-        V1p = _pack_voltage(params, _cell_step(params, x, i0 + extra, h))  # predictor
-        i = i0 + extra + 0.5 * di * (V1p - V0)
-        x_mid = _cell_step(params, x, i, 0.5 * h)
-        x1 = _cell_step(params, x_mid, i, 0.5 * h)
-        Vm, V1 = _pack_voltage(params, x_mid), _pack_voltage(params, x1)
-        dV = (V0 + 4.0 * Vm + V1) / 6.0 - V0  # Simpson: the mean over the block's time
-        return (x1, V1), (V0, Vm, V1, w0 + dw * dV, i0 + di * dV)
+def _sweep(params, c: Train, s: _Steps, d: Blocks, x0, extra, i_bus, guess) -> _Sweep:
+    """One Picard sweep over every block at once: the cell under the block currents
+    ``i_bus``, then the speed and current at each block's mean voltage (:func:`_following`),
+    plus ``extra`` (the spin-up's excess). A block's mean pack voltage is its equilibrium
+    part's (Simpson's rule through the block's start, middle and end over its time; the
+    quadratic through them over its sample times) less its lags' exact means toward their
+    held targets."""
+    *states, target = _cell_blocks(params, s, x0, i_bus, guess)
+    n_s = params.n_series
 
-    start = (x0, _pack_voltage(params, x0))
-    return jax.lax.scan(block, start, (d.throttle, d.count, extra_current))[1]
+    def equilibrium(x):
+        v_up, v_un = bat.equilibrium_potentials(params.battery, _bounded(params, x))
+        return n_s * (v_up - v_un)
+
+    E0, Em, E1 = (equilibrium(x) for x in states)
+    lags = states[0][jnp.array(_LAGS[:3])]
+    n = d.count
+    t1, t2 = (n + 1.0) / (2.0 * n), (n + 1.0) * (2.0 * n + 1.0) / (6.0 * n**2)
+    over_samples = E0 + (4.0 * Em - 3.0 * E0 - E1) * t1 + 2.0 * (E0 - 2.0 * Em + E1) * t2
+    over_time = (E0 + 4.0 * Em + E1) / 6.0
+    lag_time = n_s * jnp.sum(target + (lags - target) * s.time_mean, axis=0)
+    lag_samples = n_s * jnp.sum(target + (lags - target) * s.sample_mean, axis=0)
+    V0 = E0 - n_s * jnp.sum(lags, axis=0)
+    V1 = E1 - n_s * jnp.sum(states[2][jnp.array(_LAGS[:3])], axis=0)
+    w, i = _following(c, d, over_time - lag_time, (V1 - V0) / s.h)
+    return _Sweep(i + extra, _bounded(params, states[0]), V0, over_samples - lag_samples, w)
+
+
+def _following(c: Train, d: Blocks, V, dV_dt):
+    """Mean speed and bus current over each block of a rotor on a bus at ``V`` moving at
+    ``dV_dt`` (V/s): the steady state ``w*(V)`` less the rotor's first-order lag behind it,
+    ``tau_m dw*/dt`` with ``tau_m = J / (-d torque / d w)``, built up as ``1 - exp(-t /
+    tau_m)`` from the run's throttle change (before it the spin-up's excess holds the bus),
+    and the current's change with that speed: the quasi-steady expansion's first term (a
+    sagging pack leaves the rotor some tenths of a rad/s behind its steady speed)."""
+    u = d.throttle
+    one = jnp.ones_like(V)
+    (w, i), (dw_dV, _) = jax.jvp(lambda V: _steady(c, V, u), (V,), (one,))
+    slope = _torque_slope(c, w, V, u)[1]
+    tau = c.J / jnp.maximum(-slope, 1e-12)
+    h = d.count * d.period
+    built = 1.0 + tau / h * (jnp.exp(-(d.since + h) / tau) - jnp.exp(-d.since / tau))
+    lag = -tau * dw_dV * dV_dt * built  # w - w*: negative while the bus sags
+    di_dw = jax.jvp(lambda w: _bus_current(c, w, V, u), (w,), (one,))[1]
+    return w + lag, i + di_dw * lag
+
+
+def _solve(params, c, s, d, x0, extra, i_bus, guess):
+    """Sweeps until the block currents settle (to ``SETTLED_A``, at most ``MAX_SWEEPS``)."""
+
+    def unsettled(carry):
+        k, change, _ = carry
+        return (k < MAX_SWEEPS) & (change > SETTLED_A)
+
+    def again(carry):
+        k, _, (i, g) = carry
+        out = _sweep(params, c, s, d, x0, extra, i, g)
+        return k + 1, jnp.max(jnp.abs(out.current - i)), (out.current, out.guess)
+
+    start = (jnp.asarray(0), jnp.asarray(jnp.inf), (i_bus, guess))
+    return jax.lax.while_loop(unsettled, again, start)[2]
 
 
 def _spin_up(params: pt.PowertrainParams, d: Blocks, V, u_prev, u):
@@ -286,26 +401,57 @@ def _spin_up(params: pt.PowertrainParams, d: Blocks, V, u_prev, u):
 def simulate_blocks(params: pt.PowertrainParams, d: Blocks, y0=None) -> dict:
     """Block means of a stand test (module docstring): ``voltage_v``, ``current_a``,
     ``speed_rad_s``, ``thrust_n``, each ``(n_blocks,)``. ``y0``: the cell's state at ``t = 0``
-    (default: rested, full). Traceable in ``params`` (jit, vmap, grad)."""
+    (default: rested, full). Traceable in ``params`` (jit, vmap, grad).
+
+    The outer solution is the fixed point of the block currents: a sweep (:func:`_sweep`)
+    maps them to the cell's states over every block at once and back to the steady currents
+    at the blocks' voltages. Sweeps from the currents at the full pack's voltage settle it
+    (the spin-up's excess found at the settled voltages of the throttle changes, then settled
+    again), outside the derivative; ``DIFFERENTIATED_SWEEPS`` more sweeps from the settled
+    currents carry it. At the fixed point those leave the values as they are, and their
+    derivative converges to the fixed point's as fast as the sweeps contract (a derivative
+    with an error that small still gives an exact sampler: the leapfrog map stays
+    reversible and volume-preserving)."""
     x0 = bat.initial_state(params.battery) if y0 is None else y0
-    zero = jnp.zeros_like(d.count)
-    V_change = _outer(params, d, zero, x0)[0][d.seg_first_block]
+    fixed = jax.lax.stop_gradient(params)
+    n = d.count.shape[0]
+    zero = jnp.zeros(n)
+
+    def settle(p):
+        c, s = train(p), _steps(p, d)
+        guess = jnp.broadcast_to(x0[:, None], (x0.shape[0], n))
+        i, g = _solve(
+            p, c, s, d, x0, zero, _steady(c, _pack_voltage(p, x0) + zero, d.throttle)[1], guess
+        )
+        V_change = _sweep(p, c, s, d, x0, zero, i, g).start_voltage[d.seg_first_block]
+        excess = _excess(p, d, V_change)
+        i, g = _solve(p, c, s, d, x0, excess[:, 2], i + excess[:, 2], g)
+        return i, g, excess
+
+    i, guess, excess = jax.lax.stop_gradient(settle(fixed))
+    c, s = train(params), _steps(params, d)
+    for k in range(DIFFERENTIATED_SWEEPS):
+        out = _sweep(params, c, s, d, x0, excess[:, 2], i, guess)
+        if k == DIFFERENTIATED_SWEEPS // 2:  # the spin-up's excess again, in the derivative
+            new = _excess(params, d, out.start_voltage[d.seg_first_block])
+            out = out._replace(current=out.current + new[:, 2] - excess[:, 2])
+            excess = new
+        i, guess = out.current, out.guess
+    w = out.speed
+    return {
+        "voltage_v": out.voltage,
+        "current_a": out.current,
+        "speed_rad_s": w + excess[:, 0],
+        "thrust_n": params.propeller.C_t * w**2 + excess[:, 1],
+    }
+
+
+def _excess(params, d: Blocks, V_change) -> jax.Array:
+    """Each block's mean spin-up excess ``(n_blocks, 3)``: speed, thrust, current."""
     excess = jax.vmap(lambda V, a, b: _spin_up(params, d, V, a, b))(
         V_change, d.seg_prev, d.seg_throttle
     )  # (n_segments, 3, n_window)
-    per_block = jnp.einsum("bj,bqj->bq", d.weights, excess[d.segment])
-    V0, Vm, V1, w, i = _outer(params, d, per_block[:, 2], x0)
-    # The quadratic through the three voltages, averaged over the block's sample times j / n.
-    n = d.count
-    t1, t2 = (n + 1.0) / (2.0 * n), (n + 1.0) * (2.0 * n + 1.0) / (6.0 * n**2)
-    voltage = V0 + (4.0 * Vm - 3.0 * V0 - V1) * t1 + 2.0 * (V0 - 2.0 * Vm + V1) * t2
-    C_t = params.propeller.C_t
-    return {
-        "voltage_v": voltage,
-        "current_a": i + per_block[:, 2],
-        "speed_rad_s": w + per_block[:, 0],
-        "thrust_n": C_t * w**2 + per_block[:, 1],
-    }
+    return jnp.einsum("bj,bqj->bq", d.weights, excess[d.segment])
 
 
 def block_means(values: np.ndarray, d: Blocks) -> np.ndarray:
