@@ -4,17 +4,23 @@ Each line runs in a fresh folder holding the repository's ``data/`` and ``workfl
 relative paths are the README's), in order, in this process. The lines that take a minute or
 more as written get small settings added (:data:`OVERRIDES`): short NUTS chains, whose
 diagnostics gate may then fail (exit 3, results written: the run is what is checked here, not
-the gate of a deliberately short fit), fewer forecast samples and a small fault campaign.
+the gate of a deliberately short fit), fewer forecast samples and a small fault campaign. The
+fits' data files are the shipped ones cut to the suite's small problems (:data:`CUT`, the first
+400 s of a discharge and 150 ms of a spin-up, as ``tests/posteriors.py`` cuts them), under their
+own names: the motor fit is then the suite's small motor fit, whose programs are compiled once
+per session. The full files' fits are ``make demo``'s and the benchmarks'.
 """
 
 import shlex
 from pathlib import Path
 
+import pandas as pd
 import pytest
 import yaml
 from typer.testing import CliRunner
 
 from tests.health.test_diagnosis import TINY
+from tests.posteriors import TINY_MOTOR_FIT
 from uavuq_bayes.cli import app
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,11 +32,14 @@ SMALL_CAMPAIGN = yaml.safe_dump(TINY)
 SHORT_FIT = ["--chains", "2", "--warmup", "50", "--draws", "50"]
 OVERRIDES = {
     ("fit", "battery"): SHORT_FIT,
-    ("fit", "motor"): SHORT_FIT,
+    ("fit", "motor"): [f"--{k}={v}" for k, v in TINY_MOTOR_FIT.items()],
     ("forecast", "eod"): ["--samples", "200"],
     ("assess", "faults"): ["--config", "small_campaign.yaml"],
 }
 GATE_MAY_FAIL = {("fit", "battery"), ("fit", "motor")}
+# Rows kept of the fits' data files (row 0 at t = 0): 400 s at 1 Hz, 150 ms at 1 kHz.
+CUT = {"battery_cc_2a.csv": 400, "battery_step.csv": 400,
+       "motor_spinup_a_d050.csv": 151, "motor_spinup_a_d090.csv": 151}  # fmt: skip
 
 
 def usage_lines() -> list[str]:
@@ -55,8 +64,15 @@ def test_the_usage_block_holds_only_uavuq_commands_on_shipped_files():
 
 
 def test_every_usage_line_runs_as_written(tmp_path, monkeypatch):
-    for name in ("data", "workflows"):
-        (tmp_path / name).symlink_to(ROOT / name)
+    (tmp_path / "workflows").symlink_to(ROOT / "workflows")
+    data = tmp_path / "data"
+    data.mkdir()
+    for path in (ROOT / "data").iterdir():
+        if path.name in CUT:
+            frame = pd.read_csv(path)
+            frame.head(CUT[path.name]).to_csv(data / path.name, index=False)
+        else:
+            (data / path.name).symlink_to(path)
     (tmp_path / "small_campaign.yaml").write_text(SMALL_CAMPAIGN)
     monkeypatch.chdir(tmp_path)
     runner = CliRunner()

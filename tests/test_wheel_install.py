@@ -52,13 +52,14 @@ def test_the_wheel_in_a_fresh_venv_runs_a_fit_and_report_workflow_outside_the_ch
 
     work = tmp_path / "elsewhere"
     work.mkdir()
-    data = tiny_battery_file(work / "data")  # the suite's small fit: its programs are cached
+    # The suite's small fit with one chain: a lone chain runs without pmap, so its programs
+    # are those of the suite's in-process fits, which the session's cache holds.
+    data = tiny_battery_file(work / "data")
     (work / "wf.yaml").write_text(textwrap.dedent(f"""\
         name: wheel_check
         steps:
-          - {{step: fit, id: battery, component: battery, data: [{data}],
-              chains: {TINY_BATTERY_FIT["chains"]}, warmup: {TINY_BATTERY_FIT["warmup"]},
-              draws: {TINY_BATTERY_FIT["draws"]}}}
+          - {{step: fit, id: battery, component: battery, data: [{data}], chains: 1,
+              warmup: {TINY_BATTERY_FIT["warmup"]}, draws: {TINY_BATTERY_FIT["draws"]}}}
           - {{step: report}}
         """))  # fmt: skip
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
@@ -67,7 +68,7 @@ def test_the_wheel_in_a_fresh_venv_runs_a_fit_and_report_workflow_outside_the_ch
     env["JUPYTER_PATH"] = str(Path(sys.prefix) / "share" / "jupyter")
     ran = _run([venv / "bin" / "uavuq", "run", "wf.yaml", "--out", "run"], cwd=work, env=env,
                timeout=1800)  # fmt: skip
-    # 60 draws of two chains cannot pass the gate: exit 3, results written.
+    # 60 draws of one chain cannot pass the gate: exit 3, results written.
     assert ran.returncode == 3, ran.stderr[-3000:]
     assert (work / "run" / "battery_posterior.nc").is_file()
     assert (work / "run" / "report.html").stat().st_size > 10_000

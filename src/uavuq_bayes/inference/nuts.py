@@ -403,7 +403,8 @@ def sample(
 
     keys = jax.random.split(key, chains)
     z0 = jnp.asarray(begin.z0)
-    parallel = jax.local_device_count() >= chains
+    # One chain a device when there are enough (pmap); a lone chain needs no pmap.
+    parallel = chains > 1 and jax.local_device_count() >= chains
     if progress is not None:
         progress("compiling", 0, 1)
     if parallel:
