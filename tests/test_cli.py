@@ -1,5 +1,6 @@
 """The command line: outputs, exit codes, and nothing written on bad input."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -236,6 +237,25 @@ def test_uncertainty_table_fits_a_100_column_terminal():
     assert max(map(len, lines)) <= 100
     for q in taxonomy.select():
         assert any(line.startswith(q.name + " ") for line in lines), q.name
+
+
+def test_the_installed_command_turns_the_users_compilation_cache_on(tmp_path):
+    """The ``uavuq`` script is ``cli.main`` (not the bare Typer app): it keeps compiled
+    programs in the user's cache folder."""
+    import tomllib
+
+    pyproject = Path(__file__).resolve().parents[1] / "pyproject.toml"
+    scripts = tomllib.loads(pyproject.read_text())["project"]["scripts"]
+    assert scripts["uavuq"] == "uavuq_bayes.cli:main"
+    env = {k: v for k, v in os.environ.items() if k != "JAX_COMPILATION_CACHE_DIR"}
+    env["XDG_CACHE_HOME"] = str(tmp_path)
+    done = subprocess.run(
+        [sys.executable, "-c", "import sys; from uavuq_bayes.cli import main; "
+         "sys.argv = ['uavuq', '--version']; main()"],
+        capture_output=True, text=True, env=env,
+    )  # fmt: skip
+    assert done.returncode == 0 and done.stdout.startswith("uavuq "), done.stderr
+    assert (tmp_path / "uavuq_bayes" / "jax").is_dir()
 
 
 def test_the_command_line_keeps_compiled_programs_in_the_user_cache(tmp_path):
