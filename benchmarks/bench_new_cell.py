@@ -139,8 +139,12 @@ def main() -> None:
     print(table(["parameter set", "K", "x_empty", "rms (mV)", "held-out (mV)"], truth_rows))
 
 
-def fit_and_forecast(cell: str, out_dir: Path, *, warmup: int, draws: int, samples: int):
-    """One cell: the fit's wall time, gate and contraction; the forecast against the truth."""
+def fit_and_forecast(
+    cell: str, out_dir: Path, *, warmup: int, draws: int, samples: int, reuse: bool = False
+):
+    """One cell: the fit's wall time, gate and contraction; the forecast against the truth.
+    ``reuse``: a ``<cell>.nc`` already in ``out_dir`` is read, not fitted again (its fit time
+    is then reported as "reused", its gate as the file records it)."""
     import jax
     import yaml
 
@@ -153,9 +157,15 @@ def fit_and_forecast(cell: str, out_dir: Path, *, warmup: int, draws: int, sampl
     parallel.use_host_devices(4)
     paths = [DATA / f"pybamm_{cell}_{k}.csv" for k in ("ocv", "cc_1c", "pulses")]
     out = out_dir / f"{cell}.nc"
-    start = time.perf_counter()
-    _, gate = calibrate("battery", paths, out, warmup=warmup, draws=draws, force=True)
-    fit_s = time.perf_counter() - start
+    if reuse and out.is_file():
+        fit = read_fit(out, {})
+        verdict = "passed" if fit.gate_passed else "failed: " + "; ".join(fit.failures)
+        fit_time = "reused"
+    else:
+        start = time.perf_counter()
+        _, gate = calibrate("battery", paths, out, warmup=warmup, draws=draws, force=True)
+        fit_time = f"{time.perf_counter() - start:.0f}"
+        verdict = gate.message().removeprefix("diagnostics gate ")
     fitted, params = posterior_forecast.read_posterior(out)
     mission = read_mission(DATA / f"mission_survey_{cell}.csv")
     k_draws, k_forecast = jax.random.split(jax.random.key(0))
@@ -166,7 +176,7 @@ def fit_and_forecast(cell: str, out_dir: Path, *, warmup: int, draws: int, sampl
     manifest = yaml.safe_load((DATA / "MANIFEST.yaml").read_text())["files"]
     truth = float(manifest[f"pybamm_{cell}_flight.csv"]["eod_true_s"])
     q05, q50, q95 = np.quantile(eod, [0.05, 0.5, 0.95])
-    row = [cell, f"{fit_s:.0f}", gate.message().removeprefix("diagnostics gate "),
+    row = [cell, fit_time, verdict,
            f"{truth:.1f}", f"{q50:.1f}", f"{100 * (q50 / truth - 1):+.2f}",
            f"[{q05:.0f}, {q95:.0f}]", "yes" if q05 <= truth <= q95 else "**no**",
            f"{forecast_s:.0f}"]  # fmt: skip
@@ -193,7 +203,8 @@ def forecast_main(argv) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for cell in args.cells:
             row, t = fit_and_forecast(cell, args.dir or Path(tmp), warmup=args.warmup,
-                                      draws=args.draws, samples=args.samples)  # fmt: skip
+                                      draws=args.draws, samples=args.samples,
+                                      reuse=args.dir is not None)  # fmt: skip
             rows.append(row)
             taught += t
             print(row, flush=True)
