@@ -191,10 +191,12 @@ def steady_speed(c: Train, V, duty) -> jax.Array:
     b = c.B + 1.5 * c.ke1**2 / c.R
     a = jnp.maximum(1.5 * c.ke1 * duty * V * c.u1_re / c.R, 0.0)
     w = 2.0 * a / (b + jnp.sqrt(b**2 + 4.0 * c.C_q * a))
-    for _ in range(NEWTON_ITERATIONS):  # unrolled: a loop in the block scan costs more
+
+    def newton(_, w):
         r, dr = _torque_slope(c, w, V, duty)
-        w = jnp.maximum(w - r / dr, 0.0)
-    return w
+        return jnp.maximum(w - r / dr, 0.0)
+
+    return jax.lax.fori_loop(0, NEWTON_ITERATIONS, newton, w)
 
 
 @steady_speed.defjvp
@@ -354,20 +356,31 @@ def _following(c: Train, d: Blocks, V, dV_dt):
     return w + lag, i + di_dw * lag
 
 
-def _solve(params, c, s, d, x0, extra, i_bus, guess):
-    """Sweeps until the block currents settle (to ``SETTLED_A``, at most ``MAX_SWEEPS``)."""
+def _solve(params, c, s, d, x0, extra, i_bus, guess) -> _Sweep:
+    """Sweeps from the block currents ``i_bus`` until they settle (to ``SETTLED_A``, at most
+    ``MAX_SWEEPS``); the last sweep."""
 
     def unsettled(carry):
         k, change, _ = carry
         return (k < MAX_SWEEPS) & (change > SETTLED_A)
 
     def again(carry):
-        k, _, (i, g) = carry
-        out = _sweep(params, c, s, d, x0, extra, i, g)
-        return k + 1, jnp.max(jnp.abs(out.current - i)), (out.current, out.guess)
+        k, _, last = carry
+        out = _sweep(params, c, s, d, x0, extra, last.current, last.guess)
+        return k + 1, jnp.max(jnp.abs(out.current - last.current)), out
 
-    start = (jnp.asarray(0), jnp.asarray(jnp.inf), (i_bus, guess))
+    zero = jnp.zeros_like(i_bus)
+    start = (jnp.asarray(0), jnp.asarray(jnp.inf), _Sweep(i_bus, guess, zero, zero, zero))
     return jax.lax.while_loop(unsettled, again, start)[2]
+
+
+def _sweeps(params, c, s, d, x0, extra, last: _Sweep, n: int) -> _Sweep:
+    """``n`` sweeps from ``last``'s block currents: one traced body, a ``scan``."""
+
+    def again(last, _):
+        return _sweep(params, c, s, d, x0, extra, last.current, last.guess), None
+
+    return jax.lax.scan(again, last, None, length=n)[0]
 
 
 def _spin_up(params: pt.PowertrainParams, d: Blocks, V, u_prev, u):
@@ -408,10 +421,10 @@ def simulate_blocks(params: pt.PowertrainParams, d: Blocks, y0=None) -> dict:
     at the blocks' voltages. Sweeps from the currents at the full pack's voltage settle it
     (the spin-up's excess found at the settled voltages of the throttle changes, then settled
     again), outside the derivative; ``DIFFERENTIATED_SWEEPS`` more sweeps from the settled
-    currents carry it. At the fixed point those leave the values as they are, and their
-    derivative converges to the fixed point's as fast as the sweeps contract (a derivative
-    with an error that small still gives an exact sampler: the leapfrog map stays
-    reversible and volume-preserving)."""
+    currents carry it, the excess found again after the first half of them. At the fixed
+    point those leave the values as they are, and their derivative converges to the fixed
+    point's as fast as the sweeps contract (a derivative with an error that small still
+    gives an exact sampler: the leapfrog map stays reversible and volume-preserving)."""
     x0 = bat.initial_state(params.battery) if y0 is None else y0
     fixed = jax.lax.stop_gradient(params)
     n = d.count.shape[0]
@@ -420,23 +433,20 @@ def simulate_blocks(params: pt.PowertrainParams, d: Blocks, y0=None) -> dict:
     def settle(p):
         c, s = train(p), _steps(p, d)
         guess = jnp.broadcast_to(x0[:, None], (x0.shape[0], n))
-        i, g = _solve(
-            p, c, s, d, x0, zero, _steady(c, _pack_voltage(p, x0) + zero, d.throttle)[1], guess
-        )
-        V_change = _sweep(p, c, s, d, x0, zero, i, g).start_voltage[d.seg_first_block]
-        excess = _excess(p, d, V_change)
-        i, g = _solve(p, c, s, d, x0, excess[:, 2], i + excess[:, 2], g)
-        return i, g, excess
+        start = _steady(c, _pack_voltage(p, x0) + zero, d.throttle)[1]
+        out = _solve(p, c, s, d, x0, zero, start, guess)
+        excess = _excess(p, d, out.start_voltage[d.seg_first_block])
+        out = _solve(p, c, s, d, x0, excess[:, 2], out.current + excess[:, 2], out.guess)
+        return out, excess
 
-    i, guess, excess = jax.lax.stop_gradient(settle(fixed))
+    out, excess = jax.lax.stop_gradient(settle(fixed))
     c, s = train(params), _steps(params, d)
-    for k in range(DIFFERENTIATED_SWEEPS):
-        out = _sweep(params, c, s, d, x0, excess[:, 2], i, guess)
-        if k == DIFFERENTIATED_SWEEPS // 2:  # the spin-up's excess again, in the derivative
-            new = _excess(params, d, out.start_voltage[d.seg_first_block])
-            out = out._replace(current=out.current + new[:, 2] - excess[:, 2])
-            excess = new
-        i, guess = out.current, out.guess
+    first = DIFFERENTIATED_SWEEPS // 2 + 1
+    out = _sweeps(params, c, s, d, x0, excess[:, 2], out, first)
+    new = _excess(params, d, out.start_voltage[d.seg_first_block])
+    out = out._replace(current=out.current + new[:, 2] - excess[:, 2])
+    excess = new
+    out = _sweeps(params, c, s, d, x0, excess[:, 2], out, DIFFERENTIATED_SWEEPS - first)
     w = out.speed
     return {
         "voltage_v": out.voltage,
