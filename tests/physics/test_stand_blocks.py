@@ -1,8 +1,9 @@
 """The stand's block solution (physics/stand_blocks.py) against the quasi-static stand stepped
 sample by sample at fine RK4 steps (physics/quasistatic.py, an independent solution of the
 same equations): block means of pack voltage, current, speed and thrust agree within a
-block mean's sensor noise, at 100 Hz through throttle steps and at 1 Hz over a long draw; the
-sweeps of the block currents have settled; the derivative is the fixed point's."""
+block mean's sensor noise, at 100 Hz through throttle steps and at 1 Hz over a long draw; on
+the long draw, the sweeps of the block currents have settled and the derivative is the fixed
+point's."""
 
 import equinox as eqx
 import jax
@@ -37,11 +38,20 @@ CASES = {
 RMS_BOUND = {"voltage_v": 3.2e-3, "current_a": 6.3e-3, "speed_rad_s": 0.16, "thrust_n": 6.3e-3}
 
 
+# One compiled solution for every call on a schedule: the parameters are traced arguments.
+simulate = eqx.filter_jit(sb.simulate_blocks)
+
+
+def _design(name: str) -> tuple[np.ndarray, sb.Blocks]:
+    period, _, runs = CASES[name]
+    throttle = _schedule(period, runs)
+    return throttle, sb.blocks(throttle, period, 10)
+
+
 @pytest.fixture(scope="module", params=list(CASES))
 def case(request):
-    period, n_sub, runs = CASES[request.param]
-    throttle = _schedule(period, runs)
-    d = sb.blocks(throttle, period, 10)
+    period, n_sub, _ = CASES[request.param]
+    throttle, d = _design(request.param)
     fine = jax.jit(qs.simulate_stand, static_argnums=(2, 3))(PARAMS, throttle, period, n_sub)
     truth = {k: sb.block_means(np.asarray(fine[k]), d) for k in CHANNELS}
     fitted = np.ones(d.count.shape, bool)
@@ -51,15 +61,19 @@ def case(request):
 
 def test_block_means_match_the_fine_quasi_static_stand(case):
     name, d, truth, fitted = case
-    got = eqx.filter_jit(sb.simulate_blocks)(PARAMS, d)
+    got = simulate(PARAMS, d)
     for k in CHANNELS:
         err = (np.asarray(got[k]) - truth[k])[fitted]
         rms = float(np.sqrt(np.mean(err**2)))
         assert rms <= RMS_BOUND[k], (name, k, rms)
 
 
-def test_one_more_sweep_leaves_the_settled_currents_unchanged(case):
-    _, d, _, _ = case
+# The settling and the derivative on the long draw, whose sweeps contract the slowest.
+SETTLING = "draw_1hz"
+
+
+def test_one_more_sweep_leaves_the_settled_currents_unchanged():
+    _, d = _design(SETTLING)
     x0 = bat.initial_state(PARAMS.battery)
 
     @jax.jit
@@ -69,28 +83,30 @@ def test_one_more_sweep_leaves_the_settled_currents_unchanged(case):
         zero = jnp.zeros(n)
         guess = jnp.broadcast_to(x0[:, None], (x0.shape[0], n))
         start = sb._steady(c, sb._pack_voltage(params, x0) + zero, d.throttle)[1]
-        i, g = sb._solve(params, c, s, d, x0, zero, start, guess)
-        after = sb._sweep(params, c, s, d, x0, zero, i, g).current
-        return jnp.max(jnp.abs(after - i)), jnp.max(jnp.abs(i - start))
+        i = sb._solve(params, c, s, d, x0, zero, start, guess)
+        after = sb._sweep(params, c, s, d, x0, zero, i.current, i.guess).current
+        return jnp.max(jnp.abs(after - i.current)), jnp.max(jnp.abs(i.current - start))
 
     settled, moved = residual(PARAMS)
     assert float(moved) > 1e-3  # the sweeps did something: the pack sags under the draw
     assert float(settled) <= 1e-8
 
 
-def test_derivative_of_the_block_means_matches_finite_differences(case):
-    name, d, _, _ = case
+def test_derivative_of_the_block_means_matches_finite_differences():
+    _, d = _design(SETTLING)
 
-    def mean_voltage(scale):
+    def scaled(scale):
         cell = PARAMS.battery
         params = eqx.tree_at(lambda p: p.battery, PARAMS, eqx.tree_at(
             lambda b: b.R_o, cell, cell.R_o * scale))  # fmt: skip
-        params = eqx.tree_at(lambda p: p.motor.R_s, params, params.motor.R_s * scale)
-        out = sb.simulate_blocks(params, d)
+        return eqx.tree_at(lambda p: p.motor.R_s, params, params.motor.R_s * scale)
+
+    def mean_voltage(scale, solve):
+        out = solve(scaled(scale), d)
         return jnp.mean(out["voltage_v"]) + jnp.mean(out["current_a"])
 
-    slope = float(jax.jit(jax.grad(mean_voltage))(1.0))
-    f = jax.jit(mean_voltage)
+    slope = float(jax.jit(jax.grad(lambda x: mean_voltage(x, sb.simulate_blocks)))(1.0))
     eps = 1e-5
-    finite = (float(f(1.0 + eps)) - float(f(1.0 - eps))) / (2.0 * eps)
-    assert abs(slope - finite) <= 1e-4 * abs(finite), (name, slope, finite)
+    high, low = (float(mean_voltage(1.0 + e, simulate)) for e in (eps, -eps))
+    finite = (high - low) / (2.0 * eps)
+    assert abs(slope - finite) <= 1e-4 * abs(finite), (SETTLING, slope, finite)
