@@ -79,11 +79,21 @@ def fit(chains: int, warmup: int, draws: int, seed: int, out: str | None) -> Non
 
     load0 = os.getloadavg()
     cpu0, t0 = _cpu(), time.perf_counter()
+
+    def progress(phase: str, done: int, total: int) -> None:
+        print(f"  {time.perf_counter() - t0:7.1f} s  {phase} {done}/{total}  "
+              f"(load {os.getloadavg()[0]:.1f})", flush=True)  # fmt: skip
+
     with tempfile.TemporaryDirectory() as tmp:
         target = out or str(Path(tmp) / "pt.nc")
         idata, gate = calibrate("powertrain", FILES, target, params=PARAMS, chains=chains,
-                                warmup=warmup, draws=draws, seed=seed, force=out is None)  # fmt: skip
+                                warmup=warmup, draws=draws, seed=seed, force=out is None,
+                                progress=progress)  # fmt: skip
     wall, cpu = time.perf_counter() - t0, _cpu() - cpu0
+    stats = idata.sample_stats
+    print(f"draws: {float(stats.n_steps.mean()):.1f} leapfrog steps per draw, tree depth "
+          f"{float(stats.tree_depth.mean()):.2f} on average, "
+          f"{int(stats.diverging.sum())} divergences")  # fmt: skip
     print(f"fit: {chains} chains x ({warmup} + {draws}): wall {wall:.1f} s, CPU {cpu:.1f} s, "
           f"load average {load0[0]:.1f} at the start, {os.getloadavg()[0]:.1f} at the end; "
           f"{gate.message()}")  # fmt: skip

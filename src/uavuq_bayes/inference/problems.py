@@ -273,10 +273,11 @@ def motor(paths: Sequence[Path], params: str | Path | None = None) -> Calibratio
 # --- the powertrain ------------------------------------------------------------------------
 
 # Dense: k_e's posterior is far narrower than the others' and correlated with them; no
-# shrinkage of the warm-up covariance (as the motor's). Forward mode: a dozen coordinates
-# through long scans.
+# shrinkage of the warm-up covariance (as the motor's). Reverse mode: the block solution's
+# sweeps are few and vectorised over the blocks, so one reverse pass costs less than the
+# potential's 14 tangents (benchmarks/RESULTS.md, "Joint powertrain fit").
 POWERTRAIN_SAMPLER = nuts.Sampler(
-    target_accept=0.85, dense_mass=True, regularize_mass_matrix=False, forward_mode=True,
+    target_accept=0.85, dense_mass=True, regularize_mass_matrix=False, forward_mode=False,
     start=nuts.Laplace(starts=1),
 )  # fmt: skip
 
