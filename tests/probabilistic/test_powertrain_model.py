@@ -33,9 +33,12 @@ def test_powertrain_log_density_derivative_matches_finite_differences(tmp_path):
 
     z0 = jnp.zeros(len(names))
     direction = jnp.asarray(np.random.default_rng(0).normal(size=len(names)))
-    value, slope = jax.jit(lambda z: jax.jvp(density, (z,), (direction,)))(z0)
+    # One compiled program: the finite differences from the same jvp's primal values.
+    along = jax.jit(lambda z: jax.jvp(density, (z,), (direction,)))
+    value, slope = along(z0)
     assert np.isfinite(float(value))
-    f = jax.jit(density)
     eps = 1e-5
-    finite = (float(f(z0 + eps * direction)) - float(f(z0 - eps * direction))) / (2 * eps)
+    finite = (float(along(z0 + eps * direction)[0]) - float(along(z0 - eps * direction)[0])) / (
+        2 * eps
+    )
     assert abs(float(slope) - finite) <= 1e-4 * max(1.0, abs(finite)), (float(slope), finite)
