@@ -96,6 +96,25 @@ def test_the_shipped_params_file_sets_what_the_fit_holds_fixed():
     assert float(fixed.t_diffusion) == 7.42e6 and float(fixed.q_mobile) == 7600.0
 
 
+def test_the_current_sensors_noise_is_a_setting_of_the_params_file(tmp_path):
+    """``sensors: sigma_i`` (A), the datasheet's, not calibrated; 10 mA (the shipped files'
+    sensor) without it; 0 leaves the current error out of the likelihood."""
+    from uavuq_bayes.inference import problems
+    from uavuq_bayes.probabilistic import battery as pb
+
+    path = [DATA / "battery_cc_2a.csv"]
+    default = problems.battery(path, DATA / "battery_params.yaml")
+    assert default.attrs["sigma_i"] == pb.SIGMA_I == 0.01
+    params = tmp_path / "cell.yaml"
+    for sigma_i in (0.0, 0.02):
+        params.write_text(f"battery:\n  t_diffusion: 7420000.0\nsensors:\n  sigma_i: {sigma_i}\n")
+        problem = problems.battery(path, params)
+        assert problem.attrs["sigma_i"] == sigma_i and "sigma_i" not in problem.var_names
+        ratio = problem.data["data"].K_i / default.data["data"].K_i.clip(1e-300)
+        assert np.allclose(ratio[default.data["data"].mask], (sigma_i / 0.01) ** 2, rtol=1e-12)
+    assert problems.battery_fixed(params) == problems.battery_fixed(DATA / "battery_params.yaml")
+
+
 @pytest.mark.parametrize(
     "content, message",
     [
@@ -104,6 +123,8 @@ def test_the_shipped_params_file_sets_what_the_fit_holds_fixed():
         ("battery:\n  t_diffusion: -1.0\n", "t_diffusion: input should be greater than 0"),
         ("battery:\n  x_p_max: 0.3\n", "x_n_max must exceed 1 - x_p_max"),
         ("R_o: 0.1\n", "'R_o' is calibrated by the fit"),
+        ("sensors:\n  sigma_i: -0.01\n", "sigma_i: input should be greater than or equal to 0"),
+        ("sensors:\n  sigma_v: 0.004\n", "unknown key 'sigma_v'"),
     ],
 )
 def test_a_bad_params_file_is_one_line_naming_file_and_key_and_nothing_is_written(

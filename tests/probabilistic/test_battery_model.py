@@ -15,6 +15,7 @@ from uavuq_bayes import datasets, inputs, solve
 from uavuq_bayes.inference import problems
 from uavuq_bayes.physics import battery as bat
 from uavuq_bayes.probabilistic import battery as pb
+from uavuq_bayes.probabilistic import battery_blocks as blocks
 
 DATA = Path(__file__).resolve().parents[2] / "data"
 # What the shipped bench tests hold fixed: the params file a user writes (never the manifest).
@@ -47,7 +48,7 @@ def test_block_mean_voltage_matches_diffrax_averaged_within_0p2_mv(noiseless):
 def dense_block_covariance(frame, cell, sigma_sp, sigma_bp, block):
     """Covariance of the block means of dq_s_p by brute force over every 1 s sample."""
     a = pb.charge_matrix(cell)
-    f, (q_sp, q_bp) = pb._discretise(a, 1.0)
+    f, (q_sp, q_bp) = blocks._discretise(a, 1.0)
     q = sigma_sp**2 * q_sp + sigma_bp**2 * q_bp
     n = len(frame) - 1
     cov = np.zeros((n, 2, 2))
@@ -69,9 +70,21 @@ def dense_block_covariance(frame, cell, sigma_sp, sigma_bp, block):
     return avg @ full @ avg.T
 
 
-def _dense_case(noiseless, blocks=20):
+def dense_current_error_covariance(frame, cell, sigma_i, block):
+    """Covariance of the block means of the Ohmic lag of the current error, by brute force:
+    ``u_k = sum_j phi^(k-j) (1 - phi) e_j`` over every 1 s sample, ``e_j ~ N(0, sigma_i^2)``."""
+    n = len(frame) - 1
+    phi = np.exp(-1.0 / float(cell.t_o))
+    k, j = np.arange(n)[:, None], np.arange(n)[None, :]
+    lag = np.where(k >= j, phi ** np.clip(k - j, 0, None), 0.0) * (1.0 - phi)
+    m = n // block
+    avg = np.kron(np.eye(m), np.full((1, block), 1.0 / block))
+    return sigma_i**2 * avg @ lag @ lag.T @ avg.T
+
+
+def _dense_case(noiseless, blocks=20, sigma_i=0.0):
     frame = noiseless.iloc[: blocks * pb.BLOCK + 1]
-    data, observed = pb.prepare([frame], CELL, charge_fraction=1.0)
+    data, observed = pb.prepare([frame], CELL, charge_fraction=1.0, sigma_i=sigma_i)
     mean, cell = jax.jit(pb.block_voltage)(CELL, data)
     sigma_v, sigma_sp, sigma_bp = 0.004, 0.5, 1.0
     rng = np.random.default_rng(0)
@@ -80,6 +93,7 @@ def _dense_case(noiseless, blocks=20):
     linear = cell.linear()
     hh = np.asarray(linear.slope[0])
     cov = hh[:, None] * s * hh[None, :] + np.eye(hh.size) * sigma_v**2 / pb.BLOCK
+    cov += float(CELL.R_o) ** 2 * dense_current_error_covariance(frame, CELL, sigma_i, pb.BLOCK)
     kalman = pb.BlockKalman(mean, linear, sigma_v, sigma_sp, sigma_bp, data)
     return kalman, y, y - np.asarray(mean[0]), cov
 
@@ -96,9 +110,51 @@ def test_filter_of_a_linear_voltage_equals_the_dense_gaussian_of_the_block_means
     assert abs(joint - dense) < 1e-6 * abs(dense), (joint, dense)
 
 
+def test_filter_with_current_noise_equals_the_dense_gaussian_of_the_block_means(noiseless):
+    """The current sensor's noise through the Ohmic lag, as a filter state, is exact: against
+    the block means' dense covariance built sample by sample. 50 mA, where the term is of the
+    size of the voltage noise of a block, so that leaving it out fails."""
+    kalman, y, r, cov = _dense_case(noiseless, sigma_i=0.05)
+    joint = float(kalman.log_prob(jnp.asarray(y)).sum())
+    dense = _gaussian(r, cov)
+    assert abs(joint - dense) < 1e-6 * abs(dense), (joint, dense)
+    without = _gaussian(r, cov - float(CELL.R_o) ** 2 * dense_current_error_covariance(
+        noiseless.iloc[: 20 * pb.BLOCK + 1], CELL, 0.05, pb.BLOCK))  # fmt: skip
+    assert abs(without - dense) > 1e3 * abs(joint - dense), (without, dense, joint)
+    terms = np.asarray(kalman.log_prob(jnp.asarray(y)))
+    for k in (1, 2, 7):
+        assert abs(terms[:k].sum() - _gaussian(r[:k], cov[:k, :k])) < 1e-6 * abs(dense), k
+    # Its draws have that covariance (4000 draws: a variance within 10 % about 3.5 se).
+    draws = np.asarray(kalman.sample(jax.random.PRNGKey(1), (4000,))) - (y - r)
+    ratio = np.diag(np.cov(draws.T)) / np.diag(cov)
+    assert np.abs(ratio - 1.0).max() < 0.1, ratio
+
+
+# ``log_prob`` on the three shipped discharges at the shipped truths (sigma_v 4 mV,
+# sigma_q_sp 0.5, sigma_q_bp 1), made by the filter before it had the current-error state
+# (commit c694c08), extended and linear filter.
+BEFORE_CURRENT_NOISE = {"extended": 3246.060041512884, "linear": 3245.9663403976765}
+
+
+def test_zero_current_noise_gives_the_likelihood_without_it_exactly():
+    paths = [DATA / f"{n}.csv" for n in ("battery_cc_2a", "battery_cc_4a", "battery_step")]
+    frames = [datasets.load_battery(p) for p in paths]
+    data, observed = pb.prepare(frames, FIXED, sigma_i=0.0)
+    assert float(jnp.abs(data.K_i).max()) == 0.0
+    params = dataclasses.replace(FIXED, q_mobile=7420.0, R_o=0.123)
+    mean, cell = pb.block_voltage(params, data)
+    for name, voltage in (("extended", cell), ("linear", cell.linear())):
+        ll = pb.BlockKalman(mean, voltage, 0.004, 0.5, 1.0, data).log_prob(observed)
+        assert float(ll.sum()) == BEFORE_CURRENT_NOISE[name], (name, float(ll.sum()))
+    default, _ = pb.prepare(frames, FIXED)
+    assert float(default.K_i.max()) > 0.0  # the shipped sensor's 10 mA by default
+    ll = pb.BlockKalman(mean, cell, 0.004, 0.5, 1.0, default).log_prob(observed)
+    assert float(ll.sum()) != BEFORE_CURRENT_NOISE["extended"]
+
+
 def test_pointwise_terms_are_the_conditional_densities_of_each_block(noiseless):
     """One term per block, ``log p(y_b | y_<b)``: the first k sum to the marginal of y_1..k."""
-    kalman, y, r, cov = _dense_case(noiseless)
+    kalman, y, r, cov = _dense_case(noiseless, sigma_i=0.05)
     terms = np.asarray(kalman.log_prob(jnp.asarray(y)))
     assert kalman.batch_shape == (y.size,) and kalman.event_shape == () and terms.shape == y.shape
     for k in (1, 2, 7, y.size):
@@ -232,3 +288,40 @@ def _cdf(prior, v):
     if isinstance(prior, dist.LogNormal):
         return jax.scipy.stats.norm.cdf(jnp.log(v), prior.base_dist.loc, prior.base_dist.scale)
     return 2.0 * jax.scipy.stats.norm.cdf(v, 0.0, prior.scale) - 1.0
+
+
+def test_a_small_voltage_noise_is_no_longer_floored_by_the_current_sensors():
+    """Data from the true generator (Euler-Maruyama of Eq. (2) at 0.125 s under the recorded
+    current plus 10 mA of sensor noise, 0.5 mV of voltage noise, 1200 s of the 2 A file): the
+    likelihood's maximum in sigma_v, the other parameters at their truths, lies near the true
+    0.5 mV with the current noise modelled; left out (sigma_i = 0), the noise it adds through
+    the Ohmic lag floors sigma_v near 0.9 mV."""
+    from uavuq_bayes.uncertainty.distributions import stochastic_discharge
+
+    cell = dataclasses.replace(FIXED, q_mobile=7420.0, R_o=0.123)
+    n, sigma_v, sigma_sp, sigma_bp = 1200, 5e-4, 0.1, 1.0
+    frame = datasets.load_battery(DATA / "battery_cc_2a.csv").iloc[: n + 1]
+    t, recorded = frame["time_s"].to_numpy(float), frame["current_a"].to_numpy(float)
+
+    @jax.jit
+    def voltage(key):
+        k_path, k_i, k_v = jax.random.split(key, 3)
+        true_i = jnp.asarray(recorded[1:]) + 0.01 * jax.random.normal(k_i, (n,))
+        load = inputs.Piecewise(jnp.asarray(t[:n]), true_i)
+        _, xs = stochastic_discharge(cell, load, bat.initial_state(cell), k_path,
+                                     sigma_q_sp=sigma_sp, sigma_q_bp=sigma_bp, dt=0.125,
+                                     t_end=float(t[n]), save_every=8)  # fmt: skip
+        v = jax.vmap(lambda x: bat.voltage(cell, x))(xs)
+        return v + sigma_v * jax.random.normal(k_v, v.shape)
+
+    grid = np.exp(np.linspace(np.log(2e-4), np.log(2e-3), 61))
+    for seed in range(3):
+        sim = frame.assign(voltage_v=np.asarray(voltage(jax.random.PRNGKey(seed))))
+        best = {}
+        for sigma_i in (0.01, 0.0):
+            data, y = pb.prepare([sim], FIXED, sigma_i=sigma_i, charge_fraction=1.0)
+            mean, cv = pb.block_voltage(cell, data)
+            ll = jax.jit(jax.vmap(lambda s, d=data, m=mean, c=cv, y=y: pb.BlockKalman(
+                m, c, s, sigma_sp, sigma_bp, d).log_prob(y).sum()))(jnp.asarray(grid))  # fmt: skip
+            best[sigma_i] = grid[int(np.argmax(ll))]
+        assert 3.5e-4 < best[0.01] < 7.5e-4 and best[0.0] > 8e-4, (seed, best)

@@ -100,11 +100,13 @@ class MotorFixed(settings.Settings):
 
 def read_params(path: str | Path | None, component: str, model) -> dict:
     """The fixed values of ``component`` in parameter file ``path`` (its ``component:``
-    section, or the top level), validated by ``model``; ``{}`` without a file."""
+    section, or the top level of a file without sections), validated by ``model``; ``{}``
+    without a file."""
     if path is None:
         return {}
     content = settings.read_yaml(path, "parameter file")
-    section = content.get(component, content) if component in content else content
+    sectioned = component in content or "sensors" in content
+    section = (content.get(component) or {}) if sectioned else content
     source = f"{path}: {component}" if section is not content else str(path)
     calibrated = {"battery": pb.PARAMETER_NAMES, "motor": pm.PARAMETER_NAMES}[component]
     for key in section:
@@ -121,6 +123,22 @@ def battery_fixed(params: str | Path | None = None) -> bat.BatteryParams:
     """Cell parameters a battery fit holds fixed: ``params`` over the defaults."""
     values = read_params(params, "battery", BatteryFixed)
     return physical.check(bat.BatteryParams(**values), str(params or "battery defaults"))
+
+
+class BatterySensors(settings.Settings):
+    """The bench's sensors as a battery fit models them (a parameter file's ``sensors:``
+    section, beside ``battery:``): read off their datasheets, not calibrated (the data
+    identify the current sensor's noise weakly)."""
+
+    sigma_i: float = Field(pb.SIGMA_I, ge=0.0)  # A, current sensor noise per sample
+
+
+def battery_sensors(params: str | Path | None = None) -> BatterySensors:
+    """The ``sensors:`` section of parameter file ``params``; the defaults without one."""
+    if params is None:
+        return BatterySensors()
+    content = settings.read_yaml(params, "parameter file")
+    return settings.validate(BatterySensors, content.get("sensors"), f"{params}: sensors")
 
 
 def params_json(params: bat.BatteryParams) -> str:
@@ -165,8 +183,9 @@ def battery(
         attrs = {"model": "new cell", "fixed_parameters": params_json(spec["data"]["fixed"])}
         return CalibrationProblem(**{**spec, "attrs": {**attrs, **spec["attrs"]}})
     fixed = battery_fixed(params)
+    sensors = battery_sensors(params)
     names = [Path(p).stem for p in paths]
-    data, voltage = pb.prepare(frames, fixed, names)
+    data, voltage = pb.prepare(frames, fixed, names, sigma_i=sensors.sigma_i)
     index = np.asarray(data.index)
     blocks = nuts.Points(
         dim="block",
@@ -184,8 +203,10 @@ def battery(
         "calibrated": list(pb.CALIBRATED),
         "block_samples": pb.BLOCK,
         "charge_fraction": pb.CHARGE_FRACTION,
-        "likelihood": "block-mean extended Kalman filter, Eq. (2) process noise; voltage "
-        "relinearised at each block's predicted q_s_p deviation",
+        "sigma_i": sensors.sigma_i,
+        "likelihood": "block-mean extended Kalman filter, Eq. (2) process noise, the current "
+        "sensor's noise through the Ohmic lag; voltage relinearised at each block's predicted "
+        "q_s_p deviation",
     }
     return CalibrationProblem(
         model=pb.battery_model,

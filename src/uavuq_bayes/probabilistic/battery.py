@@ -6,14 +6,17 @@ Generative story, top to bottom in :func:`battery_model`:
    values); every other cell parameter is fixed (``fixed``: the user's parameter file, else
    the defaults; never a generator's truth). The cell starts rested and fully charged.
 2. The noise-free trajectory under the measured current (:func:`block_voltage`).
-3. Eq. (2) process noise ``sigma_q_sp``, ``sigma_q_bp`` on the positive-electrode charges and
-   voltage-sensor noise ``sigma_v``: the observed block means ``voltage_v`` are distributed as
+3. Eq. (2) process noise ``sigma_q_sp``, ``sigma_q_bp`` on the positive-electrode charges,
+   the current sensor's noise ``sigma_i`` through the Ohmic drop (a setting of the data, not
+   calibrated: :func:`~uavuq_bayes.probabilistic.battery_blocks.prepare`) and voltage-sensor
+   noise ``sigma_v``: the observed block means ``voltage_v`` are distributed as
    :class:`BlockKalman`, whose density is the Kalman-filter marginal likelihood.
 
 **Likelihood: an extended Kalman filter on 10 s block means.** The charge exchange
 (A.1)-(A.3) is linear in the charges, so the deviations ``d = (dq_s_p, dq_b_p)`` that Eq. (2)'s
 shocks cause obey a linear SDE with constant coefficients; its exact transition and covariance
-over each block are computed once from the data's sample times (Van Loan). The voltage sees
+over each block are computed once from the data's sample times (Van Loan;
+:mod:`~uavuq_bayes.probabilistic.battery_blocks`). The voltage sees
 the deviation through the equilibrium potential of the positive surface (A.6), nonlinear in
 ``dq_s_p`` (:class:`CellVoltage`): the filter evaluates it and its slope at each block's
 *predicted* deviation (an extended Kalman filter), not at the noise-free path, as a cubic
@@ -29,10 +32,18 @@ tests/probabilistic/ checks the filter with a linear voltage against the dense G
 block means. The block-mean voltage is the voltage at the block-mean state (charges and the
 Ohmic lag are linear and averaged exactly from 1 Hz; the overpotential and temperature lags,
 slow, on the block grid): against diffrax at rtol 1e-10 it is within 0.2 mV of the averaged
-1 Hz voltage (0.06 mV across current steps), against progpy within 0.05 mV rms. The measured
-current is the input and its sensor noise is not modelled: integrated, it moves the charges far
-less than Eq. (2)'s random walk, and through the Ohmic drop ``R_o i_o`` it adds a few percent
-to the variance of a block's voltage noise (benchmarks/RESULTS.md, "SBC").
+1 Hz voltage (0.06 mV across current steps), against progpy within 0.05 mV rms.
+
+**The current sensor's noise.** The mean path follows the recorded current; the cell drew the
+true one, which differs by the sensor's error ``e_k ~ N(0, sigma_i^2)`` per sample. Through
+the Ohmic drop ``R_o i_o`` the voltage carries ``-R_o u``, ``u`` the error lagged by ``t_o``
+(about 6 s): correlated over a few samples, so it does not average out in a block as white
+noise would, and at a small ``sigma_v`` it is most of the noise a block holds
+(benchmarks/RESULTS.md, "SBC"). The filter carries ``u`` at the block's end as a third state
+beside the charge deviations, with its exact block transition and (end, mean) covariance.
+The error's integral moves the charges far less than Eq. (2)'s random walk and is left out
+(:mod:`~uavuq_bayes.probabilistic.battery_blocks`); the overpotential and temperature lags
+(46 s and longer) stay on the recorded current.
 
 **Where the filter is used.** Near end of discharge ``dV/dq_s_p`` grows fifty-fold. Blocks
 after the measured charge delivered since the start exceeds :data:`CHARGE_FRACTION` of the
@@ -52,7 +63,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from collections.abc import Sequence
 
 import equinox as eqx
 import jax
@@ -60,224 +70,26 @@ import jax.numpy as jnp
 import numpy as np
 import numpyro
 import numpyro.distributions as dist
-import scipy.linalg
 from numpyro import handlers
 from numpyro.infer.reparam import Reparam
 
-from uavuq_bayes.errors import InputError
 from uavuq_bayes.physics import battery as bat
 from uavuq_bayes.probabilistic import recurrences
+from uavuq_bayes.probabilistic.battery_blocks import (  # noqa: F401 (the model's data, re-exported)
+    BLOCK,
+    CHARGE_FRACTION,
+    SIGMA_I,
+    BatteryData,
+    charge_matrix,
+    prepare,
+)
 from uavuq_bayes.probabilistic.sites import sample
 from uavuq_bayes.uncertainty.taxonomy import get
 
 CALIBRATED = ("q_mobile", "R_o")
 NOISE = ("sigma_v", "sigma_q_sp", "sigma_q_bp")
 PARAMETER_NAMES = CALIBRATED + NOISE
-BLOCK = 10  # samples per block (10 s at 1 Hz)
-CHARGE_FRACTION = 0.75  # of the datasheet q_mobile: charge delivered up to the last block used
 _EDGE = 1e-9  # mole fractions held inside (0, 1) past end of discharge, where no data lie
-
-
-class BatteryData(eqx.Module):
-    """Discharges prepared for the block filter: per experiment (rows) and block (columns).
-
-    Charge changes and the Ohmic-lagged current are block means of their exact 1 Hz
-    solutions (they do not depend on the calibrated parameters); ``Phi, g, K_sp, K_bp`` are
-    the exact block transition of the charge deviations, the block-mean row and the
-    covariances per unit ``sigma_q_sp^2``, ``sigma_q_bp^2``. Observations are the flat vector
-    of real blocks, ``index`` their place in the padded grid.
-    """
-
-    dq_s_p: jax.Array  # C, change of q_s_p from its initial value
-    dq_s_n: jax.Array  # C
-    moved: jax.Array  # C, charge moved from the negative to the positive electrode
-    i_o: jax.Array  # A, current lagged by t_o (V_o = R_o i_o)
-    current: jax.Array  # A, block-mean current
-    dt: jax.Array  # s, time from the previous block's centre
-    lead: jax.Array  # s, of which the part since this block's current started
-    count: jax.Array  # samples in the block
-    mask: jax.Array  # real (not padding) block
-    Phi: jax.Array  # (E, M, 2, 2)
-    g: jax.Array  # (E, M, 2)
-    K_sp: jax.Array  # (E, M, 3, 3), covariance of (d_end, d_mean) per unit sigma_q_sp^2
-    K_bp: jax.Array
-    index: jax.Array  # (2, n): experiment and block of each observation
-    time_s: jax.Array  # (n,) block-centre times
-    names: tuple[str, ...] = eqx.field(static=True)
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        return self.mask.shape
-
-
-def _lag(tau: float, h: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Exact first-order lag ``y' = (u - y) / tau`` of a held input, from rest; ``(n + 1,)``."""
-    phi = np.exp(-h / tau)
-    y = np.zeros(h.size + 1)
-    for k in range(h.size):
-        y[k + 1] = phi[k] * y[k] + (1.0 - phi[k]) * u[k]
-    return y
-
-
-def charge_matrix(params: bat.BatteryParams) -> np.ndarray:
-    """``A`` of ``d(q_s_p, q_b_p)/dt = A (q_s_p, q_b_p) + (i, 0)``, (A.1)-(A.3) (1/s)."""
-    a_s = 1.0 / (float(params.v_s) * float(params.t_diffusion))
-    a_b = 1.0 / (float(params.v_b) * float(params.t_diffusion))
-    return np.array([[-a_s, a_b], [a_s, -a_b]])
-
-
-def _discretise(a: np.ndarray, h: float):
-    """``F = expm(a h)`` and the covariance over ``h`` of unit shocks on each state (Van Loan)."""
-    out = []
-    for j in range(2):
-        qc = np.zeros((2, 2))
-        qc[j, j] = 1.0
-        e = scipy.linalg.expm(np.block([[-a, qc], [np.zeros((2, 2)), a.T]]) * h)
-        out.append(e[2:, 2:].T @ e[:2, 2:])
-    return scipy.linalg.expm(a * h), out
-
-
-def _prepare_one(params, time, current, voltage, block, charge_fraction, process_noise=True):
-    h = np.diff(time)
-    i = current[1:]
-    lam = (1.0 / float(params.v_s) + 1.0 / float(params.v_b)) / float(params.t_diffusion)
-    f_s = float(params.v_s) / (float(params.v_s) + float(params.v_b))
-    moved = np.concatenate([[0.0], np.cumsum(i * h)])
-    # Concentration difference bulk - surface, D' = -lam D - i / v_s (positive electrode).
-    diff = _lag(1.0 / lam, h, -i / (float(params.v_s) * lam))
-    dq_s_p = (moved - float(params.v_b) * diff) * f_s
-    i_o = _lag(float(params.t_o), h, i)
-
-    n = time.size - 1
-    starts = np.arange(1, n + 1, block)
-    ends = np.minimum(starts + block, n + 1)
-    ybar = np.array([voltage[s:e].mean() for s, e in zip(starts, ends, strict=True)])
-    late = np.flatnonzero(moved[ends - 1] > charge_fraction * float(params.q_mobile))
-    keep = late[0] if late.size else ybar.size
-    starts, ends, ybar = starts[:keep], ends[:keep], ybar[:keep]
-
-    def means(a):
-        return np.array([a[s:e].mean() for s, e in zip(starts, ends, strict=True)])
-
-    a = charge_matrix(params)
-    cache = {}
-    m = starts.size
-    phi, g, k_sp, k_bp = (
-        np.zeros((m, 2, 2)),
-        np.zeros((m, 2)),
-        np.zeros((m, 3, 3)),
-        np.zeros((m, 3, 3)),
-    )
-    for b, (s, e) in enumerate(zip(starts, ends, strict=True)):
-        if not process_noise:
-            phi[b] = np.eye(2)
-            continue
-        # (eps_k, S_k): the deviation since the block start and its running sum, per source.
-        cov = [np.zeros((4, 4)), np.zeros((4, 4))]
-        power, row_sum = np.eye(2), np.zeros(2)
-        for k in range(s, e):
-            step = round(float(h[k - 1]), 9)
-            if step not in cache:
-                cache[step] = _discretise(a, step)
-            f, q = cache[step]
-            big = np.block([[f, np.zeros((2, 2))], [f, np.eye(2)]])
-            for j in range(2):
-                cov[j] = big @ cov[j] @ big.T + np.block([[q[j], q[j]], [q[j], q[j]]])
-            power = f @ power
-            row_sum += power[0]
-        count = e - s
-        pick = np.zeros((3, 4))
-        pick[0, 0] = pick[1, 1] = 1.0
-        pick[2, 2] = 1.0 / count
-        phi[b], g[b] = power, row_sum / count
-        k_sp[b], k_bp[b] = pick @ cov[0] @ pick.T, pick @ cov[1] @ pick.T
-    centres = means(time)
-    return {
-        "dq_s_p": means(dq_s_p),
-        "dq_s_n": -means(dq_s_p),
-        "moved": means(moved),
-        "i_o": means(i_o),
-        "current": means(current),
-        "dt": np.diff(np.concatenate([[time[0]], centres])),
-        "lead": centres - time[starts - 1],
-        "count": (ends - starts).astype(float),
-        "Phi": phi,
-        "g": g,
-        "K_sp": k_sp,
-        "K_bp": k_bp,
-        "time_s": centres,
-        "voltage_v": ybar,
-    }
-
-
-def prepare(
-    frames: Sequence,
-    fixed: bat.BatteryParams,
-    names: Sequence[str] | None = None,
-    *,
-    block: int = BLOCK,
-    charge_fraction: float = CHARGE_FRACTION,
-    process_noise: bool = True,
-) -> tuple[BatteryData, jax.Array]:
-    """Block statistics of validated discharge frames; returns ``(data, voltage_v)``.
-
-    ``process_noise=False`` leaves the Eq. (2) block transition and covariances out (identity
-    and zeros), for a model without that noise.
-
-    ``frames`` have ``time_s, current_a, voltage_v`` (:func:`uavuq_bayes.datasets.load_battery`);
-    the cell of ``fixed`` starts each at rest, fully charged, at ``time_s[0]``.
-    """
-    names = tuple(names or (f"experiment_{k}" for k in range(len(frames))))
-    parts = []
-    for name, frame in zip(names, frames, strict=True):
-        part = _prepare_one(
-            fixed,
-            frame["time_s"].to_numpy(float),
-            frame["current_a"].to_numpy(float),
-            frame["voltage_v"].to_numpy(float),
-            block,
-            charge_fraction,
-            process_noise,
-        )
-        if part["voltage_v"].size < 2:
-            raise InputError(f"{name}: fewer than two blocks of {block} samples to fit")
-        parts.append(part)
-    m = max(p["voltage_v"].size for p in parts)
-
-    def padded(key, fill=0.0):
-        rows = []
-        for p in parts:
-            a = p[key]
-            pad = np.broadcast_to(fill, (m - a.shape[0],) + a.shape[1:])
-            rows.append(np.concatenate([a, pad]))
-        return jnp.asarray(np.stack(rows))
-
-    index = np.concatenate(
-        [
-            np.stack([np.full(p["voltage_v"].size, e), np.arange(p["voltage_v"].size)])
-            for e, p in enumerate(parts)
-        ],
-        axis=1,
-    )
-    data = BatteryData(
-        dq_s_p=padded("dq_s_p"),
-        dq_s_n=padded("dq_s_n"),
-        moved=padded("moved"),
-        i_o=padded("i_o"),
-        current=padded("current"),
-        dt=padded("dt", 1.0),
-        lead=padded("lead", 1.0),
-        count=padded("count", 1.0),
-        mask=jnp.asarray(np.stack([np.arange(m) < p["voltage_v"].size for p in parts])),
-        Phi=padded("Phi", np.eye(2)),
-        g=padded("g"),
-        K_sp=padded("K_sp"),
-        K_bp=padded("K_bp"),
-        index=jnp.asarray(index),
-        time_s=jnp.asarray(np.concatenate([p["time_s"] for p in parts])),
-        names=names,
-    )
-    return data, jnp.asarray(np.concatenate([p["voltage_v"] for p in parts]))
 
 
 def _experiment_voltage(params: bat.BatteryParams, d: dict, soc=1.0):
@@ -335,17 +147,23 @@ class CellVoltage(eqx.Module):
     """Block-mean voltage of the cell as a function of the Eq. (2) deviation of ``q_s_p``.
 
     The noise acts on the positive-electrode charges only, and of them the voltage (A.7) sees
-    ``q_s_p`` through the equilibrium potential ``V_U_p`` (A.6); the negative electrode, the
-    Ohmic drop and the lagged overpotentials stay on the noise-free path (the overpotential's
-    own dependence on ``x_p`` is some fifty times weaker at these currents). So the voltage at
-    ``q_s_p + dq`` is the noise-free one plus ``V_U_p(q_s_p + dq) - V_U_p(q_s_p)`` at the
-    block's noise-free temperature, taken as its cubic Taylor polynomial about the path:
-    what the extended Kalman filter relinearises at every block's predicted deviation.
+    ``q_s_p`` through the equilibrium potential ``V_U_p`` (A.6); the negative electrode and
+    the lagged overpotentials stay on the noise-free path (the overpotential's own dependence
+    on ``x_p`` is some fifty times weaker at these currents). So the voltage at ``q_s_p + dq``
+    is the noise-free one plus ``V_U_p(q_s_p + dq) - V_U_p(q_s_p)`` at the block's noise-free
+    temperature, taken as its cubic Taylor polynomial about the path: what the extended
+    Kalman filter relinearises at every block's predicted deviation. The Ohmic drop sees the
+    lagged current-sensor error ``u`` linearly: ``-R_o u`` (:attr:`ohmic`).
     """
 
     params: bat.BatteryParams
     q_s_p: jax.Array  # (E, M) C, noise-free block-mean q_s_p
     temperature: jax.Array  # (E, M) K
+
+    @property
+    def ohmic(self) -> jax.Array:
+        """V/A, the voltage's change per ampere of the lagged current error (``-R_o``)."""
+        return -self.params.R_o
 
     def blocks(self) -> tuple[jax.Array, ...]:
         """Per-block inputs of :meth:`change`: the first three derivatives of ``V_U_p`` in
@@ -380,13 +198,16 @@ class CellVoltage(eqx.Module):
 
     def linear(self) -> LinearVoltage:
         """The linearisation about the noise-free path (``dq = 0``)."""
-        return LinearVoltage(self.change(self.blocks(), jnp.zeros_like(self.q_s_p))[1])
+        slope = self.change(self.blocks(), jnp.zeros_like(self.q_s_p))[1]
+        return LinearVoltage(slope, self.ohmic)
 
 
 class LinearVoltage(eqx.Module):
-    """``V = mean + slope dq``: a voltage linear in the deviation (the Kalman filter's case)."""
+    """``V = mean + slope dq + ohmic u``: a voltage linear in the deviations (the Kalman
+    filter's case)."""
 
     slope: jax.Array  # (E, M) V/C
+    ohmic: jax.Array  # V/A
 
     def blocks(self) -> tuple[jax.Array, ...]:
         return (self.slope,)
@@ -408,50 +229,64 @@ def block_voltage(params: bat.BatteryParams, data: BatteryData):
     return mean, CellVoltage(params, state[..., bat.Q_S_P], state[..., bat.T_B])
 
 
-def _filter(y, mean, blocks, var_e, k, data_e, change):
+def _filter(y, mean, blocks, var_e, k, k_i, data_e, change):
     """Extended Kalman filter of one experiment's block means ``y``: ``log p(y_b | y_<b)``.
 
-    The state is the deviation ``m = d_end`` with covariance ``P``; each block predicts
-    ``(d_end, d_mean) = A m`` (``A = [Phi; g]``, covariance ``A P A' + k``), exactly, for the
-    charge exchange is linear. It observes ``y = mean + change(d_mean) + e``, linearised at the
-    predicted ``d_mean``: ``y_hat = mean + change(mu)``, ``h = change'(mu)``. For a
-    ``change`` linear in ``d_mean`` this is the exact Kalman filter. Written out in the scalar
-    entries of ``m``, ``P`` (symmetric) and the predicted covariance instead of 3x3 matrix
-    products: the same algebra, but XLA fuses a step into a few loops instead of a dozen tiny
-    matrix kernels. Padding blocks (after the last real one) run on, finite, and are dropped.
+    The state is ``m = (d_end, u_end)``, the charge deviation and the lagged current error at
+    the block's end, with covariance ``P``. Each block predicts ``(d_end, d_mean) = A d``
+    (``A = [Phi; g]``, covariance ``A P_dd A' + k``) and ``(u_end, u_mean) = (a, c) u``
+    (covariance ``(a, c) P_uu (a, c)' + k_i``), exactly, for both are linear; the two noise
+    sources are independent, so the blocks' cross-covariance is ``A P_du (a, c)``. It observes
+    ``y = mean + change(d_mean) + ohmic u_mean + e``, linearised at the predicted ``d_mean``:
+    ``y_hat = mean + change(mu) + ohmic c u``, ``h = change'(mu)``. For a ``change`` linear in
+    ``d_mean`` this is the exact Kalman filter. Written out in the scalar entries of ``m``,
+    ``P`` (symmetric) and the predicted covariance instead of matrix products: the same
+    algebra, but XLA fuses a step into a few loops instead of a dozen tiny matrix kernels.
+    With ``k_i = 0`` the current error stays exactly 0 and every other entry is computed as
+    without it. Padding blocks (after the last real one) run on, finite, and are dropped.
     """
-    phi, g, real = data_e
+    phi, g, phi_i, g_i, ohmic, real = data_e
     ins = (
         y, mean, var_e, phi[:, 0, 0], phi[:, 0, 1], phi[:, 1, 0], phi[:, 1, 1], g[:, 0], g[:, 1],
         k[:, 0, 0], k[:, 0, 1], k[:, 1, 1], k[:, 0, 2], k[:, 1, 2], k[:, 2, 2], blocks,
+        phi_i, g_i, k_i[:, 0, 0], k_i[:, 0, 1], k_i[:, 1, 1], ohmic,
     )  # fmt: skip
 
     def step(carry, inp):
-        m0, m1, p00, p01, p11 = carry
-        y_b, mean_b, ve_b, f00, f01, f10, f11, g0, g1, k00, k01, k11, k02, k12, k22, blk = inp
+        m0, m1, m2, p00, p01, p11, p02, p12, p22 = carry
+        y_b, mean_b, ve_b, f00, f01, f10, f11, g0, g1, k00, k01, k11, k02, k12, k22, blk = inp[:16]
+        a, c, q00, q01, q11, w = inp[16:]
         rows = ((f00, f01), (f10, f11), (g0, g1))
         mu = [a0 * m0 + a1 * m1 for a0, a1 in rows]
         pa = [(a0 * p00 + a1 * p01, a0 * p01 + a1 * p11) for a0, a1 in rows]  # rows of A P
+        x = [a0 * p02 + a1 * p12 for a0, a1 in rows]  # rows of A P_du
 
         def s3(i, j):
             return pa[i][0] * rows[j][0] + pa[i][1] * rows[j][1]
 
         c0, c1, c2 = s3(0, 2) + k02, s3(1, 2) + k12, s3(2, 2) + k22  # column of d_mean
         dv, h_b = change(blk, mu[2])
-        s = h_b * h_b * c2 + ve_b
-        v = y_b - mean_b - dv
-        w0, w1 = c0 * h_b / s, c1 * h_b / s  # gains of d_end
+        # Covariances of the observed z = h d_mean + w u_mean with d_end and u_end.
+        z0, z1 = c0 * h_b + w * (x[0] * c), c1 * h_b + w * (x[1] * c)
+        zu = h_b * (x[2] * a) + w * (a * c * p22 + q01)
+        s = h_b * h_b * c2 + (2.0 * h_b * w * (x[2] * c) + w * w * (c * c * p22 + q11)) + ve_b
+        v = y_b - mean_b - dv - w * (c * m2)
+        w0, w1, wu = z0 / s, z1 / s, zu / s  # gains of d_end, u_end
         new = (
             mu[0] + w0 * v,
             mu[1] + w1 * v,
+            a * m2 + wu * v,
             s3(0, 0) + k00 - w0 * w0 * s,
             s3(0, 1) + k01 - w0 * w1 * s,
             s3(1, 1) + k11 - w1 * w1 * s,
+            x[0] * a - w0 * wu * s,
+            x[1] * a - w1 * wu * s,
+            a * a * p22 + q00 - wu * wu * s,
         )
         return new, -0.5 * (jnp.log(2.0 * jnp.pi * s) + v * v / s)
 
     zero = jnp.zeros((), y.dtype)
-    _, ll = jax.lax.scan(step, (zero,) * 5, ins)
+    _, ll = jax.lax.scan(step, (zero,) * 9, ins)
     return jnp.where(real, ll, 0.0)
 
 
@@ -461,8 +296,9 @@ def _log_prob(loc, voltage, sigma_v, sigma_q_sp, sigma_q_bp, d: BatteryData, val
     grid = jnp.zeros(d.shape, value.dtype).at[d.index[0], d.index[1]].set(value)
     var_e = sigma_v**2 / d.count
     noise = sigma_q_sp**2 * d.K_sp + sigma_q_bp**2 * d.K_bp
+    per_block = (d.Phi, d.g, d.Phi_i, d.g_i, jnp.broadcast_to(voltage.ohmic, d.shape), d.mask)
     ll = jax.vmap(lambda *a: _filter(*a, voltage.change))(
-        grid, loc, voltage.blocks(), var_e, noise, (d.Phi, d.g, d.mask)
+        grid, loc, voltage.blocks(), var_e, noise, d.K_i, per_block
     )
     return ll[d.index[0], d.index[1]]
 
@@ -475,10 +311,10 @@ def _sqrt_psd(k: jax.Array) -> jax.Array:
 @jax.jit
 def _sample(loc, voltage, sigma_v, sigma_q_sp, sigma_q_bp, d: BatteryData, keys):
     """:meth:`BlockKalman.sample`: one draw of the observed block means per key."""
-    root_sp, root_bp = _sqrt_psd(d.K_sp), _sqrt_psd(d.K_bp)
+    root_sp, root_bp, root_i = _sqrt_psd(d.K_sp), _sqrt_psd(d.K_bp), _sqrt_psd(d.K_i)
 
     def one(k):
-        k_state, k_obs = jax.random.split(k)
+        k_state, k_current, k_obs = jax.random.split(k, 3)
         shocks = jax.random.normal(k_state, d.shape + (2, 3))
 
         def step(z, inp):
@@ -489,9 +325,19 @@ def _sample(loc, voltage, sigma_v, sigma_q_sp, sigma_q_bp, d: BatteryData, keys)
         def path(phi, g, r_sp, r_bp, w):
             return jax.lax.scan(step, jnp.zeros(2), (phi, g, r_sp, r_bp, w))[1]
 
+        def current_error(a, c, r, w):
+            def lag(u, inp):
+                a_b, c_b, r_b, w_b = inp
+                noise = r_b @ w_b
+                return a_b * u + noise[0], c_b * u + noise[1]
+
+            return jax.lax.scan(lag, jnp.zeros(()), (a, c, r, w))[1]
+
         d_mean = jax.vmap(path)(d.Phi, d.g, root_sp, root_bp, shocks)
+        u_mean = jax.vmap(current_error)(d.Phi_i, d.g_i, root_i,
+                                         jax.random.normal(k_current, d.shape + (2,)))  # fmt: skip
         e = sigma_v / jnp.sqrt(d.count) * jax.random.normal(k_obs, d.shape)
-        grid = loc + voltage.change(voltage.blocks(), d_mean)[0] + e
+        grid = loc + voltage.change(voltage.blocks(), d_mean)[0] + voltage.ohmic * u_mean + e
         return grid[d.index[0], d.index[1]]
 
     return jax.vmap(one)(keys)
